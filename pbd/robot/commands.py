@@ -16,6 +16,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pbd.errors import RobotModelError
+
 __all__ = ["register"]
 
 _LOG_SUFFIXES = (".h5", ".hdf5")
@@ -108,14 +110,17 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    from pbd.robot.config import known_robots
+    from pbd.robot.config import known_robots, no_robots_message
     from pbd.robot.grasp_posture import default_prism_contacts
     from pbd.robot.hand_model import load_hand
     from pbd.robot.scene import build_scene
     from pbd.sensing import matsuo_prism
 
     if not args.name:
-        for name in known_robots():
+        names = known_robots()
+        if not names:
+            raise RobotModelError(no_robots_message())
+        for name in names:
             print(name)
         return 0
     hand = load_hand(args.name)

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbd.errors import ConfigError, RobotModelError
+from pbd.resources import ROBOTS_ENV
 from pbd.resources import robots_dir as _robots_dir
 from pbd.sensing.glove import FARIA_REGIONS
 
@@ -48,6 +50,7 @@ __all__ = [
     "RobotConfig",
     "known_robots",
     "load_robot_config",
+    "no_robots_message",
     "parse_robot_config",
     "robots_dir",
 ]
@@ -67,6 +70,17 @@ def _config_paths() -> dict[str, Path]:
     for path in sorted(root.glob("*.toml")) + sorted(root.glob("*/*.toml")):
         found.setdefault(path.stem, path)
     return found
+
+
+def no_robots_message() -> str:
+    """One line saying that no robot config was found, where it was looked for and how to fix it."""
+    root = robots_dir()
+    where = f"${ROBOTS_ENV}={os.environ[ROBOTS_ENV]}" if os.environ.get(ROBOTS_ENV) else "the shipped robots folder"
+    state = "is not a folder" if not root.is_dir() else "holds no *.toml robot config"
+    return (
+        f"no robot found: {root} ({where}) {state}; set {ROBOTS_ENV} to a folder of robot TOML files "
+        "(see docs/robots.md) or reinstall pbd"
+    )
 
 
 def known_robots() -> list[str]:
@@ -278,6 +292,8 @@ def load_robot_config(name_or_path: str | Path) -> RobotConfig:
     if text.endswith(".toml") or Path(text).is_file():
         return parse_robot_config(Path(text))
     paths = _config_paths()
+    if not paths:
+        raise RobotModelError(f"unknown robot {text!r}: {no_robots_message()}")
     if text not in paths:
         raise RobotModelError(f"unknown robot {text!r}; known robots: {sorted(paths)} (or give a path to a .toml)")
     return parse_robot_config(paths[text])
