@@ -1,8 +1,27 @@
 """The ``pbd`` command line: thin subcommands over the library.
 
-Each area registers its subcommands from ``pbd.<area>.commands.register(subparsers)``. A
-user-caused failure (:class:`pbd.errors.PbdError`) prints one line on stderr and exits with
-status 2; Ctrl-C exits with 130.
+Each area registers its subcommands from ``pbd.<area>.commands.register(subparsers)``. Start-up
+is lazy: :data:`COMMANDS` is a static table of subcommand name -> (module, one-line help), so
+``pbd --help`` needs no command module at all and ``pbd info LOG.h5`` imports only
+``pbd.logs.commands``; the other subcommands appear as placeholders with their help line.
+:func:`cli_reference` (``docs/cli.md``) imports every module and builds every parser.
+
+Adding a command is one line in :data:`COMMANDS`::
+
+    "view": ("pbd.viz.commands", "show a log's forces and CFI in rerun"),
+
+The module's ``register(subparsers)`` adds the parser(s) with the same name(s) and help line(s)
+(``tests/test_cli.py`` checks the table against what the modules register), and keeps heavy
+imports (numpy, h5py, mujoco, pinocchio, matplotlib, scipy, sklearn, ...) inside its handlers.
+A subcommand of an existing command (e.g. ``pbd import lerobot``) is registered by the module
+that owns the command (``pbd.logs.commands`` for ``import``), which may delegate to another
+module's register function, as ``pbd.segmentation.commands`` does for ``train-tactile``. A module
+listed only in :data:`COMMAND_MODULES` still works, but is imported on every call.
+
+Exit status (the epilog of ``pbd --help`` and ``docs/cli.md``): 0 done and passed; 1 done, but
+the evaluation failed its thresholds (``pbd run``, ``pbd evaluate``) or a batch item failed
+(``pbd batch``); 2 user error (bad option, file or value: one ``pbd: error: ...`` line on
+stderr); 130 interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
@@ -10,13 +29,34 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
+from typing import NoReturn
 
 from pbd import __version__
-from pbd.errors import PbdError
+from pbd.errors import PbdError, shorten
 
-__all__ = ["COMMAND_MODULES", "build_parser", "cli_reference", "main"]
+__all__ = [
+    "COMMANDS",
+    "COMMAND_MODULES",
+    "EXIT_FAILED",
+    "EXIT_INTERRUPTED",
+    "EXIT_OK",
+    "EXIT_USAGE",
+    "build_parser",
+    "cli_reference",
+    "main",
+]
+
+EXIT_OK = 0
+"""Done, and the evaluation (if any) passed its thresholds."""
+EXIT_FAILED = 1
+"""Done, but the evaluation failed its thresholds (``run``, ``evaluate``) or a ``batch`` item failed."""
+EXIT_USAGE = 2
+"""User error: a bad option, file or value (one ``pbd: error:`` line on stderr)."""
+EXIT_INTERRUPTED = 130
+"""Interrupted (Ctrl-C / SIGINT)."""
 
 COMMAND_MODULES = (
     "pbd.logs.commands",  # import, info
@@ -30,19 +70,137 @@ COMMAND_MODULES = (
     "pbd.pipeline_commands",  # run
     "pbd.batch.commands",  # batch
 )
+"""Command modules, in the order of ``pbd --help`` (modules only in :data:`COMMANDS` come after)."""
+
+COMMANDS: dict[str, tuple[str, str]] = {
+    "import": ("pbd.logs.commands", "import a recorded demo (CSV, Tekscan ASCII export) into a .h5 log"),
+    "info": ("pbd.logs.commands", "one-screen summary of a .h5 log"),
+    "layout": (
+        "pbd.logs.commands",
+        "print or write a sensor layout JSON (prism, glove, a .json to check, a .h5 log's layout)",
+    ),
+    "synth": ("pbd.synth.commands", "write a synthetic demonstration (a paper's protocol with ground-truth labels)"),
+    "segment": (
+        "pbd.segmentation.commands",
+        "segment a demo log into primitives (EM on the CFI, raw pads, or the tactile classifier)",
+    ),
+    "evaluate-segmentation": (
+        "pbd.segmentation.commands",
+        "score a primitive sequence against the log's ground-truth labels",
+    ),
+    "train-tactile": (
+        "pbd.segmentation.commands",
+        "learn the tactile grasp-primitive classifier (Faria) from labelled glove logs",
+    ),
+    "render": (
+        "pbd.robot.commands",
+        "render a robot scene or an execution log's last frame to PNG (offscreen, MUJOCO_GL=egl)",
+    ),
+    "robots": ("pbd.robot.commands", "list the shipped robots or describe one"),
+    "grasp-forces": ("pbd.control.commands", "fingertip forces holding the prism against gravity (grasp-force QP)"),
+    "targets": ("pbd.targets_commands", "map primitives to contact-force targets for a robot hand"),
+    "execute": ("pbd.execution.commands", "run a primitive sequence on a simulated hand, write the execution log"),
+    "replay": (
+        "pbd.execution.commands",
+        "re-render an execution log to MP4 (offscreen) or watch it in MuJoCo's viewer",
+    ),
+    "evaluate": (
+        "pbd.evaluation.commands",
+        "evaluate an execution log against its demo: force tracking, CFI, grasp health, round trip",
+    ),
+    "run": (
+        "pbd.pipeline_commands",
+        "the whole pipeline: segment a demo, map to force targets, execute in MuJoCo, evaluate",
+    ),
+    "batch": ("pbd.batch.commands", "run the pipeline over many logs and settings (resumable)"),
+}
+"""Subcommand name -> (module whose ``register(subparsers)`` adds it, one-line help)."""
+
+_DESCRIPTION = (
+    "Programming by demonstration to a robot hand: demo log -> primitives -> force targets -> QP grasp-force\n"
+    "control in MuJoCo -> evaluation."
+)
+
+_EPILOG = """\
+exit status:
+  0    done (and the evaluation, if any, passed its thresholds)
+  1    done, but the evaluation failed its thresholds (run, evaluate) or a batch item failed (batch)
+  2    user error: a bad option, file or value; one line 'pbd: error: ...' on stderr
+  130  interrupted (Ctrl-C)
+
+environment:
+  PBD_ROBOTS_PATH  folder of robot TOML files to use instead of the shipped robots
+  PBD_DEMOS_PATH   folder of demo logs to use instead of the shipped demos (pbd run's default screw.h5)
+  MUJOCO_GL        MuJoCo's OpenGL backend for offscreen rendering (egl or osmesa without a display)"""
+
+_QUOTED = re.compile(r"'((?:[^'\\]|\\.){80,})'")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+class _UsageError(Exception):
+    """Raised by :class:`PbdArgumentParser` instead of exiting, to let :func:`main` return 2."""
+
+    def __init__(self, line: str) -> None:
+        super().__init__(line)
+        self.line = line
+
+
+class PbdArgumentParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose usage errors are one line: ``<command>: <message> (see '<prog> --help')``.
+
+    Every subparser is of this class too (argparse makes subparsers of the parent's class), so the
+    hook covers every subcommand. Values the user gave are cut with :func:`pbd.errors.shorten`.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        message = " ".join(str(message).split())
+        message = _QUOTED.sub(lambda m: shorten(m.group(1)), message)
+        command = self.prog.partition(" ")[2]
+        where = f"{command}: " if command else ""
+        raise _UsageError(f"{where}{message} (see '{self.prog} --help')")
+
+
+def _modules() -> list[str]:
+    """Command modules in help order: :data:`COMMAND_MODULES`, then those only named in :data:`COMMANDS`."""
+    return list(dict.fromkeys([*COMMAND_MODULES, *(module for module, _ in COMMANDS.values())]))
+
+
+def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
+    """The ``pbd`` parser.
+
+    Parameters
+    ----------
+    commands:
+        Subcommand names whose modules are imported and whose full parsers are built; every other
+        subcommand of :data:`COMMANDS` is a placeholder with its help line (enough for ``pbd --help``
+        and the list of choices). ``None`` (default) builds every parser (``cli_reference``).
+    """
+    parser = PbdArgumentParser(
         prog="pbd",
-        description="Programming by demonstration to a robot hand: demo log -> primitives -> force targets -> "
-        "QP grasp-force control in MuJoCo -> evaluation.",
+        description=_DESCRIPTION,
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"pbd {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMAND_MODULES:
-        importlib.import_module(name).register(sub)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=PbdArgumentParser)
+    wanted = None if commands is None else {COMMANDS[c][0] if c in COMMANDS else c for c in commands}
+    for module in _modules():
+        names = [name for name, (mod, _) in COMMANDS.items() if mod == module]
+        if wanted is None or module in wanted or not names:
+            importlib.import_module(module).register(sub)
+        else:
+            for name in names:
+                sub.add_parser(name, help=COMMANDS[name][1], add_help=False)
     return parser
+
+
+def _chosen_command(argv: Sequence[str]) -> str | None:
+    """The subcommand named in ``argv`` (the first word that is not an option of the root parser)."""
+    for arg in argv:
+        if arg == "--":
+            return None
+        if not arg.startswith("-"):
+            return arg
+    return None
 
 
 def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
@@ -63,7 +221,7 @@ def cli_reference() -> str:
             "# CLI reference",
             "",
             "Generated from the parsers (`python -c 'from pbd.cli import cli_reference; "
-            "print(cli_reference(), end=\"\")' > docs/cli.md`); `tests/test_cli_reference.py` checks it is current.",
+            'print(cli_reference(), end="")\' > docs/cli.md`); `tests/test_cli_reference.py` checks it is current.',
             "",
             "```",
             root.format_help().rstrip(),
@@ -85,20 +243,34 @@ def cli_reference() -> str:
             os.environ["COLUMNS"] = old
 
 
+def _usage_error(line: str) -> int:
+    print(f"pbd: error: {line}", file=sys.stderr)
+    return EXIT_USAGE
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if getattr(args, "func", None) is None:
-        parser.print_help(sys.stderr)
-        return 2
+    """Run ``pbd`` with ``argv`` (default ``sys.argv[1:]``); return the exit status (see the module docstring)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
+        chosen = _chosen_command(argv)
+        parser = build_parser([chosen] if chosen else [])
+        args = parser.parse_args(argv)
+        if args.command is not None and getattr(args, "func", None) is None:
+            # the guess of the subcommand was wrong (a placeholder was parsed): parse with every parser
+            parser = build_parser()
+            args = parser.parse_args(argv)
+        if getattr(args, "func", None) is None:
+            return _usage_error(f"no command given; choose one of {', '.join(_subparsers(parser))} (see 'pbd --help')")
         return int(args.func(args) or 0)
+    except _UsageError as err:
+        return _usage_error(err.line)
     except PbdError as err:
-        print(f"pbd: error: {err}", file=sys.stderr)
+        text = " ".join(str(err).splitlines())  # one line, whatever the message
+        print(f"pbd: error: {text}", file=sys.stderr)
         return err.exit_code
     except KeyboardInterrupt:
         print("pbd: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # `pbd info log.h5 | head`: the reader went away; not an error of ours (Python docs, signal/SIGPIPE)
         devnull = os.open(os.devnull, os.O_WRONLY)

@@ -92,4 +92,8 @@ def _run(args: argparse.Namespace) -> int:
         f"wall time {s['wall_time_s']:.1f} s (execution {s['execution_wall_time_s']:.1f} s, real-time factor "
         f"{s['realtime_factor']:.2f})   {'PASS' if s['passed'] else 'FAIL: ' + ', '.join(failed)}"
     )
+    if not s["passed"]:  # exit status 1: done, but the evaluation failed its thresholds
+        where = paths.get("report_md", args.out)
+        print(f"pbd: run: FAIL: {', '.join(failed)} (see {where})", file=sys.stderr)
+        return 1
     return 0

@@ -3,24 +3,62 @@
 from __future__ import annotations
 
 import argparse
+import sys
+from typing import Any
 
 from pbd.batch.engines import ENGINES
-from pbd.batch.run import run_batch
+
+
+def item_failure(record: dict[str, Any]) -> str | None:
+    """Why a batch item's status record is a failure, or ``None`` when it ran and passed.
+
+    An item fails when its run raised (``status`` not ``"done"``: the recorded ``error``) or when its
+    evaluation failed its thresholds (summary ``passed`` false, or ``status`` ``"fail"``).
+    """
+    if record.get("status") != "done":
+        return str(record.get("error") or "failed")
+    summary = record.get("summary") or {}
+    if summary.get("passed") is False or str(summary.get("status", "")).lower() == "fail":
+        checks = summary.get("checks") or {}
+        failed = [k for k, v in checks.items() if not v] if isinstance(checks, dict) else []
+        return "FAIL: " + (", ".join(failed) if failed else "the evaluation failed its thresholds")
+    return None
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
-    res = run_batch(args.spec, args.out, engine=args.engine, workers=args.workers, address=args.address,
-                    progress=not args.quiet)
+    from pbd.batch.run import run_batch
+    from pbd.batch.store import item_dir, read_status
+
+    res = run_batch(
+        args.spec, args.out, engine=args.engine, workers=args.workers, address=args.address, progress=not args.quiet
+    )
     print(f"{res.out_dir}: {res.ran} run now ({res.failed} failed), {res.skipped} done before")
     for a in res.aggregate:
         fr = a.get("force_rms_rel_steady_mean", "")
         ag = a.get("roundtrip_agreement_mean", "")
         fr_s = f"{fr:.4f}" if isinstance(fr, float) else "-"
         ag_s = f"{ag:.3f}" if isinstance(ag, float) else "-"
-        print(f"  robot={a['robot'] or '-'} method={a['method'] or '-'}: {a['done']}/{a['items']} done, "
-              f"force_rms_rel_steady mean {fr_s}, roundtrip_agreement mean {ag_s}")
+        print(
+            f"  robot={a['robot'] or '-'} method={a['method'] or '-'}: {a['done']}/{a['items']} done, "
+            f"force_rms_rel_steady mean {fr_s}, roundtrip_agreement mean {ag_s}"
+        )
     print(f"summary: {res.out_dir / 'summary.csv'}  aggregate: {res.out_dir / 'aggregate.csv'}")
-    return 1 if res.failed else 0
+    failures = []
+    for row in res.rows:
+        reason = item_failure(read_status(res.out_dir, row["item"]) or {"status": row.get("status")})
+        if reason is not None:
+            failures.append((row["item"], reason))
+    if failures:  # exit status 1: done, but items failed; the first reason on stderr, on one line
+        item, reason = failures[0]
+        reason = " ".join(reason.split())
+        reason = reason if len(reason) <= 300 else reason[:299] + "…"
+        status = item_dir(res.out_dir, item) / "status.json"
+        print(
+            f"pbd: batch: {len(failures)} of {len(res.rows)} item(s) failed; first {item}: {reason} (see {status})",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 from typing import Any
-
-import numpy as np
 
 __all__ = ["AlignedModel", "register"]
 
@@ -42,13 +42,18 @@ class AlignedModel:
         self.model = model
         self.mapping = mapping
 
-    def predict_log(self, log: Any) -> np.ndarray:
+    def predict_log(self, log: Any) -> Any:
+        """Frame labels ``(T,)`` int64 of ``log``, in the sequence's ids."""
+        import numpy as np
+
         raw = np.asarray(self.model.predict_log(log), dtype=np.int64)
         return np.array([self.mapping.get(int(v), int(v)) for v in raw], dtype=np.int64)
 
 
 def refit_model(demo: Any, sequence: Any, *, seed: int = 0) -> AlignedModel:
     """Refit the demo's segmenter (sequence's method and K) and align its ids with ``sequence``."""
+    import numpy as np
+
     from pbd.segmentation import segment
 
     params = sequence.params if isinstance(sequence.params, dict) else {}
@@ -102,6 +107,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     written = write_report(report, args.output, exec_log=exec_log, overwrite=args.force)
     _print_summary(report)
     print(f"report: {written['report_json']}  {written['report_md']}")
+    if not report["passed"]:  # exit status 1: done, but the evaluation failed its thresholds
+        failed = ", ".join(k for k, v in report["checks"].items() if not v)
+        print(f"pbd: evaluate: FAIL: {failed} (see {written['report_md']})", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -109,7 +118,7 @@ def _print_summary(report: dict[str, Any]) -> None:
     s = report["summary"]
 
     def pct(x: Any) -> str:
-        return "—" if x is None or not np.isfinite(x) else f"{100 * x:.2f} %"
+        return "—" if x is None or not math.isfinite(x) else f"{100 * x:.2f} %"
 
     print(
         f"force RMS error (steady, worst): {pct(s['force_rms_rel_steady'])}   CFI vs target (worst): "

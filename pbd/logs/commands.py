@@ -4,20 +4,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from pbd._io import check_output_path, to_jsonable
 from pbd.errors import ConfigError
-from pbd.logs.csv_import import import_csv
-from pbd.logs.demo_log import DemoLog
-from pbd.logs.hdf5 import load, save
-from pbd.logs.info import summarize
-from pbd.logs.tekscan import import_tekscan
-from pbd.sensing.layout import SensorLayout
+
+if TYPE_CHECKING:  # the CLI imports numpy, h5py and the loaders only when a handler runs (lazy start-up)
+    from pbd.logs.demo_log import DemoLog
+    from pbd.sensing.layout import SensorLayout
 
 __all__ = ["reference_layout", "register"]
 
@@ -39,8 +36,12 @@ def reference_layout(name_or_path: str) -> SensorLayout:
         return tekscan_grip_glove()
     p = Path(name_or_path)
     if p.suffix.lower() in (".h5", ".hdf5"):
+        from pbd.logs.hdf5 import load
+
         return load(p).layout
     if p.suffix.lower() == ".json" or p.exists():
+        from pbd.sensing.layout import SensorLayout
+
         return SensorLayout.load_json(p)
     raise ConfigError(
         f"unknown layout {name_or_path!r}; give one of {', '.join(REFERENCE_LAYOUTS)}, a layout .json file or a .h5 log"
@@ -48,10 +49,12 @@ def reference_layout(name_or_path: str) -> SensorLayout:
 
 
 def _write_log(log: DemoLog, args: argparse.Namespace, source: str) -> None:
+    from pbd.logs.hdf5 import save
+
     out = save(log, args.output, overwrite=args.force, inputs=(source,))
     rate = log.rate
     duration = f"{log.duration:.3f} s" if log.duration < 1e6 else f"{log.duration:.4g} s"
-    at = f" at {rate:.4g} Hz" if np.isfinite(rate) else " (one frame: no frame rate)"
+    at = f" at {rate:.4g} Hz" if math.isfinite(rate) else " (one frame: no frame rate)"
     print(
         f"wrote {out}: {log.n_frames} frame{'s' if log.n_frames != 1 else ''} x {log.n_sensors} sensors "
         f"({log.layout.reading_units}), {duration}{at}"
@@ -59,6 +62,9 @@ def _write_log(log: DemoLog, args: argparse.Namespace, source: str) -> None:
 
 
 def _cmd_import_csv(args: argparse.Namespace) -> int:
+    from pbd._io import check_output_path
+    from pbd.logs.csv_import import import_csv
+
     check_output_path(args.output, overwrite=args.force, inputs=(args.csv, args.layout))
     layout = reference_layout(args.layout)  # a layout .json, or a reference device name (prism, glove)
     log = import_csv(args.csv, layout, label=args.label, task=args.task, subject=args.subject)
@@ -67,6 +73,9 @@ def _cmd_import_csv(args: argparse.Namespace) -> int:
 
 
 def _cmd_import_tekscan(args: argparse.Namespace) -> int:
+    from pbd._io import check_output_path
+    from pbd.logs.tekscan import import_tekscan
+
     check_output_path(args.output, overwrite=args.force, inputs=(args.export,))
     log = import_tekscan(args.export, allow_truncated=args.allow_truncated)
     if args.task is not None:
@@ -87,6 +96,9 @@ def _cmd_import_tekscan(args: argparse.Namespace) -> int:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
+    from pbd.logs.hdf5 import load
+    from pbd.logs.info import summarize
+
     log = load(args.log)
     print(f"{args.log}")
     print(summarize(log))
@@ -94,6 +106,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_layout(args: argparse.Namespace) -> int:
+    from pbd._io import check_output_path, to_jsonable
+
     layout = reference_layout(args.layout)
     if args.output is None:
         text = json.dumps(to_jsonable(layout.to_dict()), indent=2) + "\n"
