@@ -6,6 +6,9 @@ import argparse
 import sys
 from typing import Any
 
+from pbd.cli_args import number, seed
+from pbd.errors import shorten
+
 __all__ = ["register"]
 
 
@@ -20,7 +23,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("demo", nargs="?", help="demo log (.h5); default the embedded screw demo (demos/screw.h5)")
     p.add_argument("--robot", default="allegro_right", help="robot name or TOML path (default allegro_right)")
     p.add_argument("--method", default="cfi", choices=("cfi", "raw", "tactile"), help="segmentation method")
-    p.add_argument("--k", default="2", help="number of primitives, or 'auto' (default 2)")
+    p.add_argument("--k", type=_k, default="2", help="number of primitives, or 'auto' (default 2)")
     p.add_argument("--model", help="use this fitted segmentation model (JSON) instead of fitting one")
     p.add_argument("--out", default="pbd_run", help="output folder (default ./pbd_run)")
     p.add_argument(
@@ -29,8 +32,10 @@ def register(subparsers: Any) -> None:
         choices=("hinge", "free", "fixed"),
         help="how the object is held (default hinge: turns about its axis with damping)",
     )
-    p.add_argument("--time-scale", type=float, default=1.0, help="execution time per demo time (default 1)")
-    p.add_argument("--seed", type=int, default=0, help="random state of the segmenter")
+    p.add_argument(
+        "--time-scale", type=number(0, low_open=True), default=1.0, help="execution time per demo time (default 1)"
+    )
+    p.add_argument("--seed", type=seed, default=0, help="random state of the segmenter")
     p.add_argument("--video", action="store_true", help="also render exec.mp4 (offscreen)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs in --out")
@@ -38,16 +43,15 @@ def register(subparsers: Any) -> None:
 
 
 def _k(value: str) -> int | str:
-    from pbd.errors import ConfigError
-
+    """``--k``: a whole number >= 1 or 'auto'."""
     if value == "auto":
         return value
     try:
         k = int(value)
     except ValueError:
-        raise ConfigError(f"--k must be a whole number >= 1 or 'auto', got {value!r}") from None
+        k = 0
     if k < 1:
-        raise ConfigError(f"--k must be >= 1, got {k}")
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1 or 'auto', got {shorten(value)}")
     return k
 
 
@@ -59,7 +63,7 @@ def _run(args: argparse.Namespace) -> int:
             args.demo,
             robot=args.robot,
             method=args.method,
-            k=_k(args.k),
+            k=args.k,
             model=args.model,
             out_dir=args.out,
             video=args.video,

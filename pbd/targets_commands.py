@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from pbd._io import check_output_path
-from pbd.errors import ConfigError
+from pbd.cli_args import integer, number, number_list, seed
+from pbd.errors import ConfigError, shorten
 
 __all__ = ["register", "run_targets"]
 
@@ -24,7 +24,9 @@ def register(sub: Any) -> None:
     p.add_argument("--robot", required=True, help="robot name (e.g. allegro_right) or robot TOML path")
     p.add_argument("-o", "--output", help="write the targets JSON here")
     p.add_argument("--embed", metavar="PATH", help="also write a copy of the primitive sequence with the targets")
-    p.add_argument("--mu", type=float, default=0.8, help="fingertip friction coefficient (default 0.8)")
+    p.add_argument(
+        "--mu", type=number(0, low_open=True), default=0.8, help="fingertip friction coefficient (default 0.8)"
+    )
     p.add_argument(
         "--fixture",
         default="hinge",
@@ -33,12 +35,14 @@ def register(sub: Any) -> None:
     )
     p.add_argument(
         "--wrench",
+        type=_WRENCH,
         default=None,
         help="'weight', 'zero' or 6 comma-separated numbers [N, N m] (default: 'weight' for the prism; 'zero' for a "
         "glove demo, whose mug stands on its support)",
     )
     p.add_argument(
         "--human-force-scale",
+        type=_human_force_scale,
         default="auto",
         help="glove demos: scale of the human's forces for the robot, in (0, 1], or 'auto' (largest scale within "
         "half the joint torque limits)",
@@ -46,33 +50,46 @@ def register(sub: Any) -> None:
     p.add_argument("--match", default="singular_values", choices=("singular_values", "moments"), help="CFI distance")
     p.add_argument("--cone", default="inner", choices=("inner", "exact"), help="friction cone of the targets")
     p.add_argument(
-        "--friction-margin", type=float, default=0.8, help="share of the friction cone the targets may use (0.8)"
+        "--friction-margin",
+        type=number(0, 1, low_open=True),
+        default=0.8,
+        help="share of the friction cone the targets may use (0.8)",
     )
-    p.add_argument("--f-min", type=float, default=1.0, help="smallest normal force of an active fingertip [N] (1)")
+    p.add_argument(
+        "--f-min", type=number(0, unit="N"), default=1.0, help="smallest normal force of an active fingertip [N] (1)"
+    )
     p.add_argument("--no-select", action="store_true", help="keep the robot's default contact set (no search)")
     p.add_argument("--no-posture", action="store_true", help="skip the grasp-posture reachability check")
     p.add_argument(
         "--shared-contacts", action="store_true", help="one contact set for all contact primitives (no regrasps)"
     )
-    p.add_argument("--max-steps", type=int, default=3, help="pad moves a fingertip may make from its default")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-steps", type=integer(0), default=3, help="pad moves a fingertip may make from its default")
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.set_defaults(func=run_targets)
 
 
-def _wrench(text: str) -> str | list[float]:
-    if text in ("weight", "zero"):
+_WRENCH = number_list(6, names="fx,fy,fz,tx,ty,tz in N and N m", words=("weight", "zero"))
+"""``--wrench``: 'weight', 'zero' or 6 comma-separated finite numbers."""
+
+
+def _wrench(value: str | list[float]) -> str | list[float]:
+    """The parsed ``--wrench`` (already a list or a word), or a default word parsed the same way."""
+    return value if isinstance(value, list) else _WRENCH(value)
+
+
+def _human_force_scale(text: str) -> str | float:
+    """``--human-force-scale``: 'auto' or a number in (0, 1]."""
+    if text == "auto":
         return text
     try:
-        values = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise ConfigError(f"--wrench: expected 'weight', 'zero' or 6 comma-separated numbers, got {text!r}") from None
-    if len(values) != 6:
-        raise ConfigError(f"--wrench: expected 6 numbers (fx,fy,fz,tx,ty,tz), got {len(values)}")
-    return values
+        return number(0, 1, low_open=True)(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"expected 'auto' or a number > 0 and <= 1, got {shorten(text)}") from None
 
 
 def run_targets(args: argparse.Namespace) -> int:
+    from pbd._io import check_output_path
     from pbd.primitives import PrimitiveSequence
     from pbd.robot import load_hand
     from pbd.robot.mug import is_glove_layout
@@ -88,7 +105,7 @@ def run_targets(args: argparse.Namespace) -> int:
     hand = load_hand(args.robot)
     if seq.layout is not None and is_glove_layout(seq.layout):
         # the same targets as `pbd run` / `pbd execute` make for a glove demo (human forces scaled to the hand)
-        scale = args.human_force_scale if args.human_force_scale == "auto" else _scale(args.human_force_scale)
+        scale = args.human_force_scale
         kw = glove_params({"wrench": _wrench(args.wrench or GLOVE_WRENCH), "mu": args.mu})
         targets = glove_targets(seq, hand, force_scale=scale, **kw)
         _print_and_write(args, seq, targets, fixture=GLOVE_FIXTURE)
@@ -111,16 +128,6 @@ def run_targets(args: argparse.Namespace) -> int:
     )
     _print_and_write(args, seq, targets, fixture=args.fixture)
     return 0
-
-
-def _scale(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not 0.0 < value <= 1.0:
-        raise ConfigError(f"--human-force-scale: expected 'auto' or a number in (0, 1], got {text!r}")
-    return value
 
 
 def _print_and_write(args: argparse.Namespace, seq: Any, targets: Any, *, fixture: str) -> None:

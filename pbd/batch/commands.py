@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from pbd.batch.engines import ENGINES
+from pbd.cli_args import integer
 
 
 def item_failure(record: dict[str, Any]) -> str | None:
@@ -72,6 +73,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="result folder (one sub-folder per item, summary.csv)")
     p.add_argument("--engine", choices=ENGINES, default="local", help="local process pool (default) or ray")
     p.add_argument("--address", default=None, help="Ray cluster address to join (e.g. 'auto'); default: local Ray")
-    p.add_argument("--workers", type=int, default=None, help="parallel items (default: number of CPUs)")
+    p.add_argument("--workers", type=integer(1), default=None, help="parallel items (default: number of CPUs)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_batch)

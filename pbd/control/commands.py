@@ -12,6 +12,8 @@ import argparse
 import math
 from typing import Any
 
+from pbd.cli_args import integer, number
+
 __all__ = ["SCHEMA", "register"]
 
 SCHEMA = "pbd.contact_forces/1"
@@ -26,11 +28,23 @@ def register(subparsers: Any) -> None:
         "instrumented prism against gravity with a robot's default prism contacts.",
     )
     p.add_argument("robot", help="robot name (e.g. allegro_right) or robot .toml path")
-    p.add_argument("--mass", type=float, default=None, help="object mass [kg] (default: the layout's object mass)")
-    p.add_argument("--mu", type=float, default=0.5, help="friction coefficient (default 0.5)")
-    p.add_argument("--facets", type=int, default=8, help="sides of the inner friction pyramid (default 8)")
-    p.add_argument("--f-min", type=float, default=0.0, help="minimum normal force per contact [N] (default 0)")
-    p.add_argument("--f-max", type=float, default=math.inf, help="maximum normal force per contact [N]")
+    p.add_argument(
+        "--mass",
+        type=number(0, low_open=True, unit="kg"),
+        default=None,
+        help="object mass [kg] (default: the layout's object mass)",
+    )
+    p.add_argument("--mu", type=number(0, low_open=True), default=0.5, help="friction coefficient (default 0.5)")
+    p.add_argument("--facets", type=integer(3), default=8, help="sides of the inner friction pyramid (default 8)")
+    p.add_argument(
+        "--f-min", type=number(0, unit="N"), default=0.0, help="minimum normal force per contact [N] (default 0)"
+    )
+    p.add_argument(
+        "--f-max",
+        type=number(0, low_open=True, allow_inf=True, unit="N"),
+        default=math.inf,
+        help="maximum normal force per contact [N]",
+    )
     p.add_argument("--solver", default="daqp", help="qpsolvers solver name (default daqp)")
     p.add_argument("--out", default=None, help="write the forces as JSON to this path")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")

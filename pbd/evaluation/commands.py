@@ -7,6 +7,8 @@ import math
 import sys
 from typing import Any
 
+from pbd.cli_args import seed
+
 __all__ = ["AlignedModel", "register"]
 
 
@@ -26,7 +28,7 @@ def register(subparsers: Any) -> None:
         "--targets", help="force targets JSON (default: embedded in the primitives, else those the execution recorded)"
     )
     p.add_argument("-o", "--output", required=True, help="report folder")
-    p.add_argument("--seed", type=int, default=0, help="random state of a refitted segmenter")
+    p.add_argument("--seed", type=seed, default=0, help="random state of a refitted segmenter")
     p.add_argument("--force", action="store_true", help="overwrite an existing report")
     p.set_defaults(func=_evaluate)
 

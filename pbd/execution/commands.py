@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pbd.cli_args import integer, number
 from pbd.errors import ConfigError, SceneError
 from pbd.pipeline import HINGE_DAMPING
 
@@ -34,12 +35,19 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--hinge-damping",
-        type=float,
+        type=number(0, unit="N m s/rad"),
         default=HINGE_DAMPING,
         help=f"hinge damping [N m s/rad] (default {HINGE_DAMPING})",
     )
-    p.add_argument("--time-scale", type=float, default=1.0, help="execution time per demo time (default 1)")
-    p.add_argument("--control-rate", type=float, default=1000.0, help="control rate [Hz] (default 1000)")
+    p.add_argument(
+        "--time-scale", type=number(0, low_open=True), default=1.0, help="execution time per demo time (default 1)"
+    )
+    p.add_argument(
+        "--control-rate",
+        type=number(0, low_open=True, unit="Hz"),
+        default=1000.0,
+        help="control rate [Hz] (default 1000)",
+    )
     p.add_argument("--video", metavar="MP4", help="also render the execution to this MP4 (offscreen)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
@@ -54,12 +62,15 @@ def register(subparsers: Any) -> None:
     r.add_argument("log", help="execution log (.h5) written by `pbd execute` / `pbd run`")
     r.add_argument("--out", help="MP4 to write (default: the log's name with .mp4)")
     r.add_argument("--viewer", action="store_true", help="open MuJoCo's interactive viewer instead")
-    r.add_argument("--width", type=int, default=640)
-    r.add_argument("--height", type=int, default=480)
+    r.add_argument("--width", type=integer(1, 16384), default=640)
+    r.add_argument("--height", type=integer(1, 16384), default=480)
     r.add_argument(
-        "--fps", type=float, default=16.5, help="video frame rate [Hz] (default 16.5: every 2nd prism frame)"
+        "--fps",
+        type=number(0, low_open=True, unit="Hz"),
+        default=16.5,
+        help="video frame rate [Hz] (default 16.5: every 2nd prism frame)",
     )
-    r.add_argument("--speed", type=float, default=1.0, help="viewer playback speed (default 1)")
+    r.add_argument("--speed", type=number(0, low_open=True), default=1.0, help="viewer playback speed (default 1)")
     r.add_argument("--no-progress", action="store_true")
     r.add_argument("--force", action="store_true", help="overwrite an existing MP4")
     r.set_defaults(func=_replay)

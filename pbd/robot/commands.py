@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pbd.cli_args import integer
 from pbd.errors import RobotModelError
 
 __all__ = ["register"]
@@ -40,8 +41,8 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--fixture", default="free", choices=["free", "hinge", "fixed"], help="object fixture")
     p.add_argument("--camera", default="overview", help="camera name (default overview)")
-    p.add_argument("--width", type=int, default=960)
-    p.add_argument("--height", type=int, default=720)
+    p.add_argument("--width", type=integer(1, 16384), default=960)
+    p.add_argument("--height", type=integer(1, 16384), default=720)
     p.add_argument("--no-pads", action="store_true", help="do not draw the pads")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     p.set_defaults(func=_cmd_render)

@@ -9,9 +9,8 @@ import os
 import time
 from typing import Any
 
-from pbd._io import check_output_path
-from pbd.errors import ConfigError, SegmentationError
-from pbd.segmentation import tactile_commands
+from pbd.cli_args import number, seed
+from pbd.errors import ConfigError, SegmentationError, shorten
 
 __all__ = ["parse_merge", "register", "run_evaluate", "run_segment"]
 
@@ -22,9 +21,9 @@ def _k(value: str) -> int | str:
     try:
         k = int(value)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--k must be a positive integer or 'auto', got {value!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a positive integer or 'auto', got {shorten(value)}") from None
     if k < 1:
-        raise argparse.ArgumentTypeError(f"--k must be >= 1, got {k}")
+        raise argparse.ArgumentTypeError(f"expected a positive integer or 'auto', got {shorten(value)}")
     return k
 
 
@@ -54,15 +53,19 @@ def register(subparsers: Any) -> None:
         "weak steady grasps, e.g. screw --k 3; lowers writing --k 8; default none)",
     )
     p.add_argument(
-        "--temporal-window", type=float, default=0.2, metavar="S", help="window of --temporal rate [s] (default 0.2)"
+        "--temporal-window",
+        type=number(0, low_open=True, unit="s"),
+        default=0.2,
+        metavar="S",
+        help="window of --temporal rate [s] (default 0.2)",
     )
     p.add_argument("--model", metavar="M.json", help="apply this fitted model instead of fitting one")
     p.add_argument("--save-model", metavar="M.json", help="also write the fitted model (JSON)")
     p.add_argument("--plot", metavar="seg.png", help="write a figure of the segmentation (Fig. 8/13 style)")
-    p.add_argument("--seed", type=int, default=0, help="random_state of the EM fit (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="random_state of the EM fit (default 0)")
     p.add_argument(
         "--noncontact-threshold",
-        type=float,
+        type=number(0, low_open=True, unit="N"),
         default=None,
         metavar="N",
         help="[N] the weakest primitive is 'noncontact' if its mean ||W_f||_F is below this (default 2); raise it "
@@ -79,7 +82,9 @@ def register(subparsers: Any) -> None:
     )
     e.add_argument("primitives", metavar="primitives.json")
     e.add_argument("log", metavar="LOG.h5")
-    e.add_argument("--tolerance", type=float, default=0.5, metavar="S", help="boundary tolerance [s] (default 0.5)")
+    e.add_argument(
+        "--tolerance", type=number(0, unit="s"), default=0.5, metavar="S", help="boundary tolerance [s] (default 0.5)"
+    )
     e.add_argument(
         "--merge",
         action="append",
@@ -90,6 +95,8 @@ def register(subparsers: Any) -> None:
     e.add_argument("--ignore", action="append", default=[], metavar="LABEL", help="leave frames of LABEL out")
     e.add_argument("--json", action="store_true", help="print the metrics as JSON")
     e.set_defaults(func=run_evaluate)
+
+    from pbd.segmentation import tactile_commands
 
     tactile_commands.register(subparsers)
 
@@ -110,6 +117,7 @@ def parse_merge(items: list[str]) -> dict[str, str]:
 
 
 def run_segment(args: argparse.Namespace) -> int:
+    from pbd._io import check_output_path
     from pbd.logs import load
     from pbd.segmentation.api import segment
 

@@ -9,9 +9,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-import numpy as np
-
-from pbd._io import check_output_path
+from pbd.cli_args import number
+from pbd.errors import ConfigError
 
 __all__ = ["register", "run_train_tactile"]
 
@@ -27,31 +26,51 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("train", nargs="+", metavar="TRAIN.h5", help="labelled training log(s) (pbd.demo/1)")
     p.add_argument("-o", "--output", required=True, metavar="MODEL.json", help="model file to write")
-    p.add_argument("--window", type=float, default=0.5, metavar="S", help="averaging window [s] (default 0.5)")
+    p.add_argument(
+        "--window",
+        type=number(0, low_open=True, unit="s"),
+        default=0.5,
+        metavar="S",
+        help="averaging window [s] (default 0.5)",
+    )
     p.add_argument(
         "--thresholds",
-        type=float,
+        type=number(),
         nargs=2,
         default=(10.0, 190.0),
         metavar=("NOT", "LOW"),
         help="inclusive upper bounds of NotActive and LowActive (default 10 190)",
     )
-    p.add_argument("--alpha", type=float, default=1.0, help="Laplace smoothing of the histograms (default 1.0)")
+    p.add_argument(
+        "--alpha", type=number(0, low_open=True), default=1.0, help="Laplace smoothing of the histograms (default 1.0)"
+    )
     p.add_argument(
         "--smoothing",
         choices=("none", "hmm"),
         default="none",
         help="decoding stored in the model: window MAP (paper) or frame-rate HMM (default none)",
     )
-    p.add_argument("--dwell", type=float, default=1.0, metavar="S", help="expected primitive duration for hmm [s]")
+    p.add_argument(
+        "--dwell",
+        type=number(0, low_open=True, unit="s"),
+        default=1.0,
+        metavar="S",
+        help="expected primitive duration for hmm [s]",
+    )
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     p.set_defaults(func=run_train_tactile)
 
 
 def run_train_tactile(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from pbd._io import check_output_path
     from pbd.logs import load
     from pbd.segmentation.tactile import TactilePrimitiveClassifier
 
+    t_not, t_low = args.thresholds
+    if not t_not < t_low:
+        raise ConfigError(f"--thresholds {t_not:g} {t_low:g}: expected NOT < LOW (e.g. --thresholds 10 190)")
     check_output_path(args.output, overwrite=args.force, inputs=args.train)
     logs = [load(path) for path in args.train]
     clf = TactilePrimitiveClassifier(

@@ -6,6 +6,7 @@ import argparse
 import math
 from typing import Any
 
+from pbd.cli_args import integer, number, seed
 from pbd.errors import ConfigError
 
 __all__ = ["register"]
@@ -20,19 +21,19 @@ def register(subparsers: Any) -> None:
         "ground-truth labels. The same task and seed give a byte-identical file.",
     )
     p.add_argument("task", nargs="?", metavar="TASK", help="task name (see --list)")
-    p.add_argument("--seed", type=int, default=0, help="subject/session seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="subject/session seed (default 0)")
     p.add_argument("-o", "--output", metavar="OUT.h5", help="output log (HDF5, pbd.demo/1)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output")
     p.add_argument(
         "--duration-scale",
-        type=float,
+        type=number(0, low_open=True),
         default=None,
         metavar="X",
         help="multiply every phase duration by X (prism tasks: screw, writing)",
     )
     p.add_argument(
         "--repeats",
-        type=int,
+        type=integer(1),
         default=None,
         metavar="N",
         help="perform the protocol's rotations N times (screw; e.g. 80 for a one-hour benchmark log)",
