@@ -210,6 +210,16 @@ def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentP
     return {}
 
 
+def _innermost(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.ArgumentParser:
+    """The deepest subcommand parser that ``args`` went through (``pbd import csv`` -> its parser)."""
+    while True:
+        action = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+        name = getattr(args, action.dest, None) if action is not None and action.dest else None
+        if action is None or name not in action.choices:
+            return parser
+        parser = action.choices[name]
+
+
 def cli_reference() -> str:
     """The CLI reference (``docs/cli.md``): every subcommand's ``--help``, at a fixed width of 100 columns."""
     old = os.environ.get("COLUMNS")
@@ -254,11 +264,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         chosen = _chosen_command(argv)
         parser = build_parser([chosen] if chosen else [])
-        args = parser.parse_args(argv)
+        args, extras = parser.parse_known_args(argv)
         if args.command is not None and getattr(args, "func", None) is None:
             # the guess of the subcommand was wrong (a placeholder was parsed): parse with every parser
             parser = build_parser()
-            args = parser.parse_args(argv)
+            args, extras = parser.parse_known_args(argv)
+        if extras:  # reported by the (sub)command that was given them, with its --help
+            _innermost(parser, args).error(f"unrecognized arguments: {' '.join(extras)}")
         if getattr(args, "func", None) is None:
             return _usage_error(f"no command given; choose one of {', '.join(_subparsers(parser))} (see 'pbd --help')")
         return int(args.func(args) or 0)

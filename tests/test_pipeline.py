@@ -107,3 +107,26 @@ def test_embedded_screw_demo_on_trifinger(tmp_path):
     for p in targets["primitives"]:
         if p["kind"] == "contact":
             assert p["extra"]["max_torque_ratio"] <= 0.9 + 1e-6  # within the targets' torque share
+
+
+def test_evaluate_exits_1_when_the_evaluation_fails(short_run, short_demo, tmp_path, capsys):
+    """Exit status 1 = done but failed: the real execution judged against CFI targets 3x those it was given."""
+    targets = json.loads((short_run / "targets.json").read_text())
+    for p in targets["primitives"]:
+        p["cfi_target"] = (3.0 * np.asarray(p["cfi_target"], dtype=float)).tolist()
+    strong = tmp_path / "strong_targets.json"
+    strong.write_text(json.dumps(targets))
+    argv = ["evaluate", str(short_run / "exec.h5"), "--demo", str(short_demo)]
+    argv += ["--primitives", str(short_run / "primitives.json"), "--model", str(short_run / "model.json")]
+    rc = main([*argv, "--targets", str(strong), "-o", str(tmp_path / "report")])
+    captured = capsys.readouterr()
+    assert rc == 1
+    report = load_report(tmp_path / "report" / "report.json")
+    assert report["passed"] is False and report["checks"]["cfi_rel_error_max"] is False
+    assert report["summary"]["cfi_rel_error_max"] > THRESHOLDS["cfi_rel_error_max"]
+    failed = [k for k, v in report["checks"].items() if not v]
+    assert captured.err == f"pbd: evaluate: FAIL: {', '.join(failed)} (see {tmp_path / 'report' / 'report.md'})\n"
+    assert "FAIL" in captured.out
+    # the same execution against its own targets passes: exit status 0
+    assert main([*argv, "-o", str(tmp_path / "again")]) == 0
+    assert capsys.readouterr().err == ""

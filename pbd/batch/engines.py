@@ -53,8 +53,9 @@ def run_local(items: Sequence[BatchItem], out_dir: str, runner: str, *, workers:
                     except BrokenProcessPool:
                         broken.append(it)
         except BaseException:
+            procs = list((getattr(pool, "_processes", None) or {}).values())  # shutdown() sets it to None
             pool.shutdown(wait=False, cancel_futures=True)
-            for proc in list(getattr(pool, "_processes", {}).values()):
+            for proc in procs:
                 proc.terminate()
             raise
         pool.shutdown(wait=True)
