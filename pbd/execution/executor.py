@@ -495,6 +495,7 @@ def execute(
         "fixture": getattr(scene, "fixture", "?"),
         "scene_params": _scene_params(scene),
         "fingertips": list(hand.fingertips),
+        "fingers": list(hand.fingers),
         "joint_names": list(hand.joint_names),
         "torque_limit": np.asarray(hand.torque_limit, dtype=float).tolist(),
         "time_scale": float(time_scale),

@@ -49,6 +49,8 @@ class ContactSettings:
         "Newton".
     iterations, tolerance :
         Solver iterations and tolerance.
+    noslip_iterations : int
+        MuJoCo's noslip post-pass (0: off); chosen from ``bench/creep.py`` (docs/execution.md).
     tip_condim : int
         4 on fingertip spheres (tangential + torsional friction).
     friction : tuple
@@ -68,6 +70,7 @@ class ContactSettings:
     solver: str = "Newton"
     iterations: int = 100
     tolerance: float = 1e-10
+    noslip_iterations: int = 0
     tip_condim: int = 4
     friction: tuple[float, float, float] = (0.8, 0.005, 0.0001)
     hand_friction: tuple[float, float, float] = (0.8, 0.005, 0.0001)
@@ -104,6 +107,7 @@ def _apply_options(spec: mujoco.MjSpec, cs: ContactSettings) -> None:
     opt.impratio = cs.impratio
     opt.iterations = cs.iterations
     opt.tolerance = cs.tolerance
+    opt.noslip_iterations = cs.noslip_iterations
     opt.gravity = [0.0, 0.0, -9.81]
 
 
