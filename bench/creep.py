@@ -9,12 +9,13 @@ setting (``name=value``):
 * ``creep_<case>_ns<N>_mm_s`` / ``_deg_s``: worst object creep speed over the holds
   (:func:`pbd.evaluation.object_creep`, least-squares slope of the pose);
 * ``..._mean_mm_s`` / ``_mean_deg_s``: mean over the holds;
-* ``..._wall_s``: wall time of the execution loop; ``..._rtf``: real-time factor;
+* ``..._wall_s``: wall time of the execution loop, ``..._cpu_s`` its process CPU time (less
+  sensitive to other jobs on a shared machine); ``..._rtf``: real-time factor (wall);
 * ``..._force_rms_rel_target``: worst steady measured-vs-target force error (context: noslip must
   not cost force tracking);
 * ``..._fallbacks``.
 
-Last line: ``wall_ratio_median=<median over cases of wall(noslip) / wall(0)>``.
+Last line: ``cpu_ratio_median=<median over cases of cpu(noslip) / cpu(0)>``.
 
 Usage: ``python bench/creep.py [--noslip 0 10] [--cases screw:allegro_right ...] [--seconds S]``
 """
@@ -91,10 +92,10 @@ def main() -> None:
         for ns in args.noslip:
             settings = dataclasses.replace(CONTACT_SETTINGS, noslip_iterations=ns)
             scene = build_scene(hand, demo.layout, fixture=fixture, hinge_damping=damping, settings=settings)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             log = execute(seq, targets, scene, progress=False, timing=timing)
-            wall = time.perf_counter() - t0
-            walls[ns] = wall
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            walls[ns] = cpu
             cr = object_creep(log)
             tr = force_tracking(log)
             name = f"creep_{demo_name}_{robot}_ns{ns}"
@@ -103,6 +104,7 @@ def main() -> None:
             print(f"{name}_mean_mm_s={1e3 * cr['speed_mean_m_s']:.4f}")
             print(f"{name}_mean_deg_s={57.29577951308232 * cr['rate_mean_rad_s']:.4f}")
             print(f"{name}_wall_s={wall:.2f}")
+            print(f"{name}_cpu_s={cpu:.2f}")
             print(f"{name}_rtf={log.meta['sim_time_s'] / wall:.2f}")
             print(f"{name}_force_rms_rel_target={tr['force_rms_rel_target']:.4f}")
             print(f"{name}_fallbacks={log.meta['n_fallbacks']}", flush=True)
@@ -110,7 +112,7 @@ def main() -> None:
         if base:
             ratios += [w / base for ns, w in walls.items() if ns != 0]
     if ratios:
-        print(f"wall_ratio_median={statistics.median(ratios):.3f}")
+        print(f"cpu_ratio_median={statistics.median(ratios):.3f}")
 
 
 if __name__ == "__main__":

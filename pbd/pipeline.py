@@ -7,7 +7,7 @@
       model.json           the segmenter fitted on the demo (its own schema)
       targets.json         the force targets alone (pbd.targets/1)
       exec.h5              the execution log (pbd.demo/1, same layout and rate as the demo)
-      report/report.json   evaluation (pbd.report/1) + report.md + figures
+      report/report.json   evaluation (pbd.report/2) + report.md + figures
       exec.mp4             with video=True
 
 It is also the unit of work of the batch engine: a pure function of its arguments (``seed`` fixes

@@ -57,7 +57,7 @@ def test_pbd_run_writes_everything(short_run):
 
 def test_pbd_run_meets_the_thresholds_on_allegro(short_run):
     report = load_report(short_run / "report" / "report.json")
-    assert report["schema"] == "pbd.report/1"
+    assert report["schema"] == "pbd.report/2"
     _assert_done_means(report["summary"])
     assert report["passed"] is True
 

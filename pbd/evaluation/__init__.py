@@ -5,14 +5,14 @@
 * :func:`cfi_fidelity` — the robot's CFI (fingertips and replica pads) vs the target and the human's.
 * :func:`grasp_health` — object drift/slip, lost contacts, QP fallbacks, torque saturation.
 * :func:`roundtrip` — the execution segmented by the demo's model vs the demo's sequence.
-* :func:`evaluate` / :func:`write_report` — ``report.json`` (``pbd.report/1``) + ``report.md`` + figures.
+* :func:`evaluate` / :func:`write_report` — ``report.json`` (``pbd.report/2``) + ``report.md`` + figures.
 """
 
 from pbd.evaluation.cfi_fidelity import cfi_fidelity, cfi_relative_error, fingertip_cfi
+from pbd.evaluation.creep import object_creep
 from pbd.evaluation.grasp_health import grasp_health
 from pbd.evaluation.report import REPORT_SCHEMA, THRESHOLDS, evaluate, load_report, render_markdown, write_report
 from pbd.evaluation.roundtrip import compress_runs, roundtrip
-from pbd.evaluation.creep import object_creep
 from pbd.evaluation.tracking import PAIRS, contact_names, force_tracking, window_stats
 from pbd.evaluation.windows import Window, hold_windows, transition_windows
 

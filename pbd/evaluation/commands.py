@@ -14,7 +14,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "evaluate",
         help="evaluate an execution log against its demo: force tracking, CFI, grasp health, round trip",
-        description="Write report.json (pbd.report/1), report.md and figures for an execution log. The round trip "
+        description="Write report.json (pbd.report/2), report.md and figures for an execution log. The round trip "
         "segments the execution with the demo's model (--model, else one refitted on the demo with the "
         "sequence's method and number of primitives).",
     )

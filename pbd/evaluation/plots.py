@@ -42,39 +42,96 @@ def _decimate(n: int) -> slice:
     return slice(None, None, max(1, n // _MAX_POINTS))
 
 
-def plot_force_tracking(log: Any, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
-    """Force magnitudes per fingertip (measured, commanded, target) vs time; holds shaded."""
+def _worst_by_contact(tracking: dict[str, Any], pair: str) -> dict[str, float]:
+    """Worst steady relative RMS per contact over primitives, of one pair of a force-tracking dict."""
+    out: dict[str, float] = {}
+    for p in (tracking.get("pairs", {}).get(pair) or {}).get("steady", {}).values():
+        for name, st in p.get("contacts", {}).items():
+            v = st.get("rms_rel")
+            if v is not None and np.isfinite(v):
+                out[name] = max(out.get(name, 0.0), float(v))
+    return out
+
+
+def plot_force_tracking(
+    log: Any,
+    path: str | os.PathLike[str],
+    *,
+    overwrite: bool = False,
+    tracking: dict[str, Any] | None = None,
+) -> Path:
+    """Force magnitudes [N] per contact, named by finger: target, commanded and measured vs time.
+
+    One panel per contact (the robot config's ``fingers``), steady windows shaded, the legend
+    above the panels (outside the data); each panel's title gives its worst steady error of the
+    three pairs (``tracking``: a :func:`~pbd.evaluation.force_tracking` dict, computed if not given).
+    """
+    from pbd.evaluation.tracking import contact_names, force_tracking
+
     t = log.channel_times("force_cmd")
     s = _decimate(t.size)
-    names = list(log.meta.get("fingertips") or [])
     f_cmd = np.linalg.norm(log.channels["force_cmd"], axis=-1)
     f_meas = np.linalg.norm(log.channels["force_meas"], axis=-1)
     f_tgt = np.linalg.norm(log.channels["force_target"], axis=-1) if "force_target" in log.channels else None
     m = f_cmd.shape[1]
-    fig, axes = plt.subplots(m, 1, figsize=(10, 1.9 * m + 0.8), sharex=True, squeeze=False)
+    names = contact_names(log, m)
+    if tracking is None:
+        tracking = force_tracking(log)
+    worst = {pair: _worst_by_contact(tracking, pair) for pair in tracking.get("pairs", {})}
+    fig, axes = plt.subplots(m, 1, figsize=(10, 1.75 * m + 1.3), sharex=True, squeeze=False)
     holds = hold_windows(log)
     for j in range(m):
         ax = axes[j, 0]
         for w in holds:
-            ax.axvspan(w.start, w.end, color="0.92", lw=0)
+            ax.axvspan(w.start, w.end, color="0.93", lw=0)
         if f_tgt is not None:
-            ax.plot(t[s], f_tgt[s, j], color="0.4", lw=1.0, ls="--", label="target")
-        ax.plot(t[s], f_cmd[s, j], color="C0", lw=1.2, label="commanded")
-        ax.plot(t[s], f_meas[s, j], color="C3", lw=0.8, alpha=0.85, label="measured")
-        ax.set_ylabel(f"{names[j] if j < len(names) else j}\n|f| [N]", fontsize=8)
+            ax.plot(t[s], f_tgt[s, j], color="k", lw=1.1, ls=(0, (4, 2)), label="target", zorder=3)
+        ax.plot(t[s], f_cmd[s, j], color="C0", lw=2.6, alpha=0.55, label="commanded", zorder=2)
+        ax.plot(t[s], f_meas[s, j], color="C3", lw=0.8, label="measured", zorder=4)
+        ax.set_ylabel("|f| [N]", fontsize=8)
         ax.tick_params(labelsize=8)
-    axes[0, 0].legend(loc="upper right", fontsize=8, ncol=3)
-    axes[-1, 0].set_xlabel("execution time [s] (grey: steady-state windows)")
-    fig.suptitle(f"Force tracking per fingertip — {log.meta.get('robot', '')}", fontsize=10)
-    fig.tight_layout()
+        ax.set_ylim(bottom=0.0)
+        parts = []
+        for pair, text in (
+            ("measured_vs_target", "measured vs target"),
+            ("commanded_vs_target", "commanded vs target"),
+            ("measured_vs_commanded", "measured vs commanded"),
+        ):
+            v = worst.get(pair, {}).get(names[j])
+            if v is not None:
+                parts.append(f"{text} {100 * v:.1f} %")
+        title = names[j] + ("   —   steady RMS error (worst primitive): " + ", ".join(parts) if parts else "")
+        ax.set_title(title, fontsize=8.5, loc="left")
+    axes[-1, 0].set_xlabel("execution time [s]   (grey: steady-state windows)", fontsize=9)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    handles.append(Patch(color="0.93", label="steady window"))
+    fig.legend(handles=handles, loc="upper right", ncol=4, fontsize=8, frameon=False, bbox_to_anchor=(0.99, 0.995))
+    fig.suptitle(f"Force tracking per finger — {log.meta.get('robot', '')}", fontsize=10, x=0.01, ha="left")
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.25 / fig.get_figheight()))
     return _save(fig, path, overwrite)
 
 
+def _grid(n: int, max_cols: int = 4) -> tuple[int, int]:
+    """(rows, cols) of a grid for ``n`` panels: at most ``max_cols`` columns, rows filled evenly."""
+    n = max(int(n), 1)
+    rows = -(-n // max_cols)
+    return rows, -(-n // rows)
+
+
 def plot_cfi_comparison(cfi: dict[str, Any], path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
-    """Grouped bars of the CFI (6 components) per contact primitive: human, target, robot tips, robot pads."""
+    """Grouped bars of the CFI (6 components) per contact primitive: human, target, robot tips, robot pads.
+
+    One panel per primitive on a grid of at most four columns (any number of primitives stays
+    readable), one shared legend below the grid.
+    """
     per = cfi.get("per_primitive", {})
     pids = list(per)
-    fig, axes = plt.subplots(1, max(len(pids), 1), figsize=(4.2 * max(len(pids), 1) + 0.5, 3.4), squeeze=False)
+    rows, cols = _grid(len(pids))
+    n_leg = min(4, 2 * cols)  # legend columns; rows of legend below the grid
+    leg_rows = -(-4 // n_leg)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(max(3.6 * cols + 0.6, 4.8), 2.7 * rows + 0.85 + 0.25 * leg_rows), squeeze=False
+    )
     series = [
         ("cfi_human", "human", "0.55"),
         ("cfi_target", "target", "C0"),
@@ -82,25 +139,30 @@ def plot_cfi_comparison(cfi: dict[str, Any], path: str | os.PathLike[str], *, ov
         ("cfi_pads", "robot (pads)", "C2"),
     ]
     x = np.arange(6)
+    shown: dict[str, Any] = {}
     for a, pid in enumerate(pids):
-        ax = axes[0, a]
+        ax = axes[a // cols, a % cols]
         entry = per[pid]
         present = [s for s in series if s[0] in entry]
         width = 0.8 / max(len(present), 1)
         for i, (key, label, color) in enumerate(present):
-            ax.bar(x + (i - (len(present) - 1) / 2) * width, entry[key], width, label=label, color=color)
+            bars = ax.bar(x + (i - (len(present) - 1) / 2) * width, entry[key], width, label=label, color=color)
+            shown.setdefault(label, bars)
         ax.set_xticks(x, [n.replace("sigma_", "σ") for n in CFI_NAMES], fontsize=8)
         err = entry.get("rel_error_fingertips_vs_target")
         title = f"primitive {pid}"
         if err is not None and np.isfinite(err):
-            title += f" (tips vs target {100 * err:.1f} %)"
+            title += f": tips vs target {100 * err:.1f} %"
         ax.set_title(title, fontsize=9)
-        ax.set_ylabel("[N]", fontsize=8)
+        if a % cols == 0:
+            ax.set_ylabel("[N]", fontsize=8)
         ax.tick_params(labelsize=8)
-    if pids:
-        axes[0, 0].legend(fontsize=7)
-    fig.suptitle("Contact force index: human vs robot", fontsize=10)
-    fig.tight_layout()
+    for a in range(len(pids), rows * cols):
+        axes[a // cols, a % cols].set_visible(False)
+    if shown:
+        fig.legend(list(shown.values()), list(shown), loc="lower center", ncol=n_leg, fontsize=8, frameon=False)
+    fig.suptitle("Contact force index per primitive: human vs robot", fontsize=10)
+    fig.tight_layout(rect=(0.0, (0.1 + 0.25 * leg_rows) / fig.get_figheight(), 1.0, 1.0))
     return _save(fig, path, overwrite)
 
 

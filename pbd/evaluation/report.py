@@ -1,21 +1,25 @@
-"""The evaluation report: ``report.json`` (schema ``pbd.report/1``) and ``report.md`` with figures.
+"""The evaluation report: ``report.json`` (schema ``pbd.report/2``) and ``report.md`` with figures.
 
 ``report.json``::
 
-    {"schema": "pbd.report/1",
+    {"schema": "pbd.report/2",
      "inputs": {"execution": ..., "demo": ..., "primitives": ..., "robot": ..., "fixture": ..., "method": ...},
-     "thresholds": {"force_rms_rel_steady": 0.02, "cfi_rel_error_max": 0.10, "roundtrip_agreement": 0.9,
-                    "wall_time_s": 180.0},
-     "summary": {"force_rms_rel_steady", "force_rms_abs_steady", "settling_time_max_s",
+     "thresholds": {"force_rms_rel_target": 0.02, "force_rms_rel_steady": 0.02, "cfi_rel_error_max": 0.10,
+                    "roundtrip_agreement": 0.9, "wall_time_s": 180.0},
+     "summary": {"force_rms_rel_target", "force_rms_abs_target", "force_worst_contact", "force_worst_primitive",
+                 "force_rms_rel_cmd_target", "force_rms_rel_steady", "force_rms_abs_steady",
+                 "object_creep_speed_m_s", "object_creep_rate_rad_s", "settling_time_max_s",
                  "cfi_rel_error_max", "cfi_rel_error_pads_max", "cfi_rel_error_human_max",
                  "roundtrip_agreement", "same_order", "fallbacks", "nonfinite_torques",
                  "torque_saturation_fraction", "object_drift_m", "object_rotation_rad", "slip_m",
                  "lost_contact_events", "wall_time_s", "execution_wall_time_s", "sim_time_s",
                  "realtime_factor", "interrupted"},
      "checks": {name: bool, ...}, "passed": bool,
-     "tracking": {...}, "cfi": {...}, "grasp": {...}, "roundtrip": {...}, "figures": [...]}
+     "tracking": {...}, "cfi": {...}, "grasp": {...}, "creep": {...}, "roundtrip": {...}, "figures": [...]}
 
-Non-finite numbers are written as ``null``.
+Non-finite numbers are written as ``null``. ``pbd.report/2`` (this version) added the target
+pairs and creep; :func:`load_report` still reads ``pbd.report/1`` (``force_rms_rel_steady`` kept
+its meaning: measured vs commanded).
 """
 
 from __future__ import annotations
@@ -30,23 +34,36 @@ import numpy as np
 from pbd._io import atomic_write_bytes, atomic_write_json, check_output_path, read_json, to_jsonable
 from pbd.errors import ModelFormatError
 from pbd.evaluation.cfi_fidelity import cfi_fidelity
+from pbd.evaluation.creep import object_creep
 from pbd.evaluation.grasp_health import grasp_health
 from pbd.evaluation.roundtrip import roundtrip
 from pbd.evaluation.tracking import force_tracking
 
-__all__ = ["REPORT_SCHEMA", "THRESHOLDS", "evaluate", "load_report", "render_markdown", "write_report"]
+__all__ = [
+    "READABLE_SCHEMAS",
+    "REPORT_SCHEMA",
+    "THRESHOLDS",
+    "evaluate",
+    "load_report",
+    "render_markdown",
+    "write_report",
+]
 
-REPORT_SCHEMA = "pbd.report/1"
+REPORT_SCHEMA = "pbd.report/2"
+READABLE_SCHEMAS = ("pbd.report/1", REPORT_SCHEMA)
+"""Report versions :func:`load_report` reads."""
 
 THRESHOLDS = {
+    "force_rms_rel_target": 0.02,
     "force_rms_rel_steady": 0.02,
     "cfi_rel_error_max": 0.10,
     "roundtrip_agreement": 0.9,
     "wall_time_s": 180.0,
 }
-"""Done-means thresholds (issue 6): steady RMS force error ≤ 2 % of the commanded magnitude, robot
-CFI within 10 % of the target, round-trip agreement ≥ 0.9 with the same order, no fallback, no
-NaN, `pbd run` under 3 minutes."""
+"""Done-means thresholds: steady RMS force error measured vs target ≤ 2 % of the target magnitude
+(the headline, issue 11) and measured vs commanded ≤ 2 % of the commanded (issue 6), worst over
+contacts and primitives; robot CFI within 10 % of the target, round-trip agreement ≥ 0.9 with
+the same order, no fallback, no NaN, `pbd run` under 3 minutes."""
 
 
 def _clean(obj: Any) -> Any:
@@ -105,13 +122,22 @@ def evaluate(
     tracking = force_tracking(exec_log, settle_window=settle_window, band=band)
     cfi = cfi_fidelity(exec_log, sequence, targets, settle_window=settle_window)
     grasp = grasp_health(exec_log, settle_window=settle_window)
+    creep = object_creep(exec_log, settle_window=settle_window)
     rt = roundtrip(exec_log, sequence, model) if model is not None else None
     exec_wall = _num(meta.get("wall_time_s"))
+    worst = (tracking["pairs"].get("measured_vs_target") or {}).get("worst_at") or {}
     summary = {
         "robot": meta.get("robot"),
         "fixture": meta.get("fixture"),
+        "force_rms_rel_target": tracking["force_rms_rel_target"],
+        "force_rms_abs_target": tracking["force_rms_abs_target"],
+        "force_worst_contact": worst.get("contact"),
+        "force_worst_primitive": worst.get("primitive"),
+        "force_rms_rel_cmd_target": tracking["force_rms_rel_cmd_target"],
         "force_rms_rel_steady": tracking["force_rms_rel_steady"],
         "force_rms_abs_steady": tracking["force_rms_abs_steady"],
+        "object_creep_speed_m_s": creep["speed_m_s"],
+        "object_creep_rate_rad_s": creep["rate_rad_s"],
         "settling_time_max_s": tracking["settling_time_max_s"],
         "cfi_rel_error_max": cfi["cfi_rel_error_max"],
         "cfi_rel_error_pads_max": cfi["cfi_rel_error_pads_max"],
@@ -133,6 +159,7 @@ def evaluate(
         "interrupted": bool(meta.get("interrupted", False)),
     }
     checks = {
+        "force_rms_rel_target": summary["force_rms_rel_target"] <= THRESHOLDS["force_rms_rel_target"],
         "force_rms_rel_steady": summary["force_rms_rel_steady"] <= THRESHOLDS["force_rms_rel_steady"],
         "cfi_rel_error_max": summary["cfi_rel_error_max"] <= THRESHOLDS["cfi_rel_error_max"],
         "roundtrip_agreement": summary["roundtrip_agreement"] >= THRESHOLDS["roundtrip_agreement"],
@@ -155,6 +182,7 @@ def evaluate(
         "tracking": tracking,
         "cfi": cfi,
         "grasp": grasp,
+        "creep": creep,
         "roundtrip": rt,
         "execution": {
             "time_scale": meta.get("time_scale"),
@@ -177,76 +205,171 @@ def _fmt(x: Any, spec: str = ".3g", pct: bool = False) -> str:
     return format(x, spec) if isinstance(x, int | float) else str(x)
 
 
+_PAIR_TEXT = {
+    "measured_vs_target": "measured vs target",
+    "commanded_vs_target": "commanded vs target",
+    "measured_vs_commanded": "measured vs commanded",
+}
+
+_PAIRS_EXPLAINED = (
+    "Each force error compares a pair of contact forces over the steady windows (holds less their first "
+    "{settle} s): the RMS of ‖a − b‖ relative to the RMS magnitude of the reference b. "
+    "**measured vs target** (‖f_meas − f*‖ / ‖f*‖, the headline and the pass/fail figure): what the robot "
+    "delivered against the plan; **commanded vs target** (‖f_cmd − f*‖ / ‖f*‖): what the plan's reachability "
+    "and the torque limits cost (the QP could not ask for the target); **measured vs commanded** "
+    "(‖f_meas − f_cmd‖ / ‖f_cmd‖): what the controller and the simulated contact cost."
+)
+
+
+def _deg(x: Any) -> Any:
+    return None if x is None or not math.isfinite(float(x)) else float(np.degrees(x))
+
+
+def _milli(x: Any) -> Any:
+    return None if x is None or not math.isfinite(float(x)) else 1e3 * float(x)
+
+
+def _pct_threshold(th: dict[str, Any], key: str, sign: str = "≤") -> str:
+    return f"{sign} {100 * th[key]:.0f} %" if key in th else ""
+
+
 def render_markdown(report: dict[str, Any], figures: dict[str, str]) -> str:
-    """The human-readable report (Markdown) of a report dict and its figure file names."""
+    """The human-readable report (Markdown) of a report dict (``pbd.report/1`` or ``/2``) and its figure files."""
     s = report["summary"]
     c = report["checks"]
     th = report["thresholds"]
     inp = report.get("inputs", {})
-    ok = lambda key: "✅" if c.get(key) else "❌"  # noqa: E731
+    tracking = report.get("tracking", {})
+    ok = lambda key: ("✅" if c.get(key) else "❌") if key in c else ""  # noqa: E731
+    worst = ""
+    if s.get("force_worst_contact") is not None:
+        worst = f" ({s['force_worst_contact']}, primitive {s.get('force_worst_primitive')})"
     lines = [
         f"# Execution report — {s.get('robot')} ({s.get('fixture')} object)",
         "",
         f"Demo: `{inp.get('demo', '?')}` · primitives: `{inp.get('primitives', '?')}` · execution: "
         f"`{inp.get('execution', '?')}` · method: {inp.get('method', '?')}",
         "",
-        f"**Overall: {'PASS' if report['passed'] else 'FAIL'}**",
+        f"**Overall: {'PASS' if report['passed'] else 'FAIL'}**"
+        + ("" if report["passed"] else f" — failed: {', '.join(k for k, v in c.items() if not v)}"),
         "",
         "| figure | value | threshold | |",
         "|---|---|---|---|",
-        f"| steady-state RMS force error (worst tip × primitive) | {_fmt(s['force_rms_rel_steady'], pct=True)} "
-        f"(worst absolute {_fmt(s['force_rms_abs_steady'])} N) | ≤ {100 * th['force_rms_rel_steady']:.0f} % | "
+    ]
+    if "force_rms_rel_target" in s:
+        lines += [
+            f"| force error, measured vs target (worst contact × primitive) | "
+            f"{_fmt(s['force_rms_rel_target'], pct=True)}{worst} "
+            f"(worst absolute {_fmt(s.get('force_rms_abs_target'))} N)"
+            f" | {_pct_threshold(th, 'force_rms_rel_target')} | {ok('force_rms_rel_target')} |",
+            f"| force error, commanded vs target (plan + torque limits) | "
+            f"{_fmt(s.get('force_rms_rel_cmd_target'), pct=True)} | | |",
+        ]
+    lines += [
+        f"| force error, measured vs commanded (controller) | {_fmt(s['force_rms_rel_steady'], pct=True)} "
+        f"(worst absolute {_fmt(s['force_rms_abs_steady'])} N) | {_pct_threshold(th, 'force_rms_rel_steady')} | "
         f"{ok('force_rms_rel_steady')} |",
         f"| robot CFI (fingertips) vs target, worst primitive | {_fmt(s['cfi_rel_error_max'], pct=True)} | "
-        f"≤ {100 * th['cfi_rel_error_max']:.0f} % | {ok('cfi_rel_error_max')} |",
+        f"{_pct_threshold(th, 'cfi_rel_error_max')} | {ok('cfi_rel_error_max')} |",
         f"| robot CFI (pads) vs target, worst primitive | {_fmt(s['cfi_rel_error_pads_max'], pct=True)} | | |",
         "| robot CFI (pads) vs the targets' normal components | "
         f"{_fmt(s.get('cfi_rel_error_pads_normal_max'), pct=True)} | | |",
         f"| robot CFI (fingertips) vs human, worst primitive | {_fmt(s['cfi_rel_error_human_max'], pct=True)} | | |",
         f"| round-trip frame agreement | {_fmt(s['roundtrip_agreement'], pct=True)} | "
-        f"≥ {100 * th['roundtrip_agreement']:.0f} % | {ok('roundtrip_agreement')} |",
+        f"{_pct_threshold(th, 'roundtrip_agreement', '≥')} | {ok('roundtrip_agreement')} |",
         f"| same primitive order | {_fmt(s['same_order'])} | yes | {ok('same_order')} |",
         f"| QP fallbacks | {s['fallbacks']} | 0 | {ok('no_fallback')} |",
         f"| non-finite torques | {s['nonfinite_torques']} | 0 | {ok('no_nonfinite_torque')} |",
-        f"| wall time | {_fmt(s['wall_time_s'], '.1f')} s | ≤ {th['wall_time_s']:.0f} s | {ok('wall_time_s')} |",
+        f"| wall time | {_fmt(s['wall_time_s'], '.1f')} s | ≤ {th.get('wall_time_s', float('nan')):.0f} s | "
+        f"{ok('wall_time_s')} |",
         f"| real-time factor (execution) | {_fmt(s['realtime_factor'], '.2f')} | | |",
         f"| settling time after transitions (max) | {_fmt(s['settling_time_max_s'], '.3f')} s | | |",
         f"| torque saturation (share of steps) | {_fmt(s['torque_saturation_fraction'], pct=True)} | | |",
-        f"| object drift / rotation during holds | {_fmt(s['object_drift_m'] and 1e3 * s['object_drift_m'], '.2f')} mm"
-        f" / {_fmt(s['object_rotation_rad'] and np.degrees(s['object_rotation_rad']), '.2f')}° | | |",
-        f"| contact slip during holds (max) | {_fmt(s['slip_m'] and 1e3 * s['slip_m'], '.2f')} mm | | |",
+    ]
+    if "object_creep_speed_m_s" in s:
+        lines.append(
+            f"| object creep during holds (worst hold) | {_fmt(_milli(s['object_creep_speed_m_s']), '.3f')} mm/s"
+            f" / {_fmt(_deg(s.get('object_creep_rate_rad_s')), '.3f')} °/s | | |"
+        )
+    lines += [
+        f"| object drift / rotation during holds | {_fmt(_milli(s['object_drift_m']), '.2f')} mm"
+        f" / {_fmt(_deg(s['object_rotation_rad']), '.2f')}° | | |",
+        f"| contact slip during holds (max) | {_fmt(_milli(s['slip_m']), '.2f')} mm | | |",
         f"| lost contacts during holds (events) | {s['lost_contact_events']} | | |",
         "",
     ]
     if s.get("interrupted"):
         lines += ["> The execution was interrupted (Ctrl-C): figures cover the recorded part only.", ""]
+    lines += ["## Force tracking", ""]
     if "force_tracking" in figures:
-        lines += ["## Force tracking", "", f"![force tracking]({figures['force_tracking']})", ""]
+        lines += [f"![force tracking]({figures['force_tracking']})", ""]
+    pairs = tracking.get("pairs")
+    if pairs:
+        lines += [_PAIRS_EXPLAINED.format(settle=tracking.get("settle_window_s", 0.25)), ""]
+        names = [n for n in _PAIR_TEXT if n in pairs]
+        lines += [
+            "### Steady state per primitive and contact",
+            "",
+            "| primitive | contact | target RMS [N] | " + " | ".join(_PAIR_TEXT[n] for n in names) + " |",
+            "|---|---|---|" + "---|" * len(names),
+        ]
+        ref = pairs.get("measured_vs_target") or pairs[names[0]]
+        for pid in ref["steady"]:
+            contacts: list[str] = []
+            for n in names:
+                for name in pairs[n]["steady"].get(pid, {}).get("contacts", {}):
+                    if name not in contacts:
+                        contacts.append(name)
+            for name in contacts:
+                tgt = pairs.get("measured_vs_target", {}).get("steady", {}).get(pid, {}).get("contacts", {}).get(name)
+                cells = []
+                for n in names:
+                    st = pairs[n]["steady"].get(pid, {}).get("contacts", {}).get(name, {})
+                    cells.append(f"{_fmt(st.get('rms_rel'), pct=True)} ({_fmt(st.get('rms_abs'))} N)")
+                lines.append(f"| {pid} | {name} | {_fmt((tgt or {}).get('ref_rms'))} | " + " | ".join(cells) + " |")
+    else:  # a pbd.report/1 report: measured vs commanded only
+        lines += [
+            "### Steady state per primitive (measured vs commanded)",
+            "",
+            "| primitive | fingertip | RMS [N] | max [N] | RMS rel | cmd RMS [N] |",
+            "|---|---|---|---|---|---|",
+        ]
+        for pid, p in tracking.get("steady", {}).items():
+            for tip, st in p["fingertips"].items():
+                lines.append(
+                    f"| {pid} | {tip} | {_fmt(st.get('rms_abs'))} | {_fmt(st.get('max_abs'))} | "
+                    f"{_fmt(st.get('rms_rel'), pct=True)} | {_fmt(st.get('cmd_rms'))} |"
+                )
     lines += [
-        "### Steady state per primitive",
         "",
-        "| primitive | fingertip | RMS [N] | max [N] | RMS rel | cmd RMS [N] |",
-        "|---|---|---|---|---|---|",
-    ]
-    for pid, p in report["tracking"]["steady"].items():
-        for tip, st in p["fingertips"].items():
-            lines.append(
-                f"| {pid} | {tip} | {_fmt(st.get('rms_abs'))} | {_fmt(st.get('max_abs'))} | "
-                f"{_fmt(st.get('rms_rel'), pct=True)} | {_fmt(st.get('cmd_rms'))} |"
-            )
-    lines += [
-        "",
-        "### Transitions",
+        "### Transitions (measured vs commanded)",
         "",
         "| into primitive | at [s] | worst RMS rel | settling time [s] |",
         "|---|---|---|---|",
     ]
-    for tr in report["tracking"]["transitions"]:
-        worst = max((v.get("rms_rel", float("nan")) for v in tr["fingertips"].values()), default=float("nan"))
+    for tr in tracking.get("transitions", []):
+        stats = tr.get("contacts", tr.get("fingertips", {}))
+        worst_tr = max((v.get("rms_rel", float("nan")) for v in stats.values()), default=float("nan"))
         lines.append(
-            f"| {tr['primitive']} | {tr['hold_start']:.2f} | {_fmt(worst, pct=True)} | "
+            f"| {tr['primitive']} | {tr['hold_start']:.2f} | {_fmt(worst_tr, pct=True)} | "
             f"{_fmt(tr['settling_time_s'], '.3f')} |"
         )
+    creep = report.get("creep")
+    if creep and creep.get("per_hold"):
+        lines += [
+            "",
+            "### Object creep during holds",
+            "",
+            "Least-squares slope of the object's position and rotation over each steady window.",
+            "",
+            "| primitive | hold [s] | speed [mm/s] | rotation rate [°/s] |",
+            "|---|---|---|---|",
+        ]
+        for h in creep["per_hold"]:
+            lines.append(
+                f"| {h['primitive']} | {h['start']:.2f}–{h['end']:.2f} | {_fmt(_milli(h['speed_m_s']), '.3f')} | "
+                f"{_fmt(_deg(h['rate_rad_s']), '.3f')} |"
+            )
     lines += ["", "## Contact force index", ""]
     if "cfi" in figures:
         lines += [f"![CFI human vs robot]({figures['cfi']})", ""]
@@ -310,7 +433,7 @@ def write_report(
     if figures:
         if exec_log is not None:
             written["force_tracking"] = plots.plot_force_tracking(
-                exec_log, out / "force_tracking.png", overwrite=overwrite
+                exec_log, out / "force_tracking.png", overwrite=overwrite, tracking=report.get("tracking")
             )
             names["force_tracking"] = "force_tracking.png"
         if report["cfi"]["per_primitive"]:
@@ -343,11 +466,12 @@ def write_report(
 
 
 def load_report(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a report.json (checks the schema)."""
+    """Read a report.json (``pbd.report/1`` or ``/2``; checks the schema)."""
     p = Path(path)
     d = read_json(p, f"an evaluation report ({REPORT_SCHEMA}) written by `pbd evaluate`")
-    if not isinstance(d, dict) or d.get("schema") != REPORT_SCHEMA:
+    if not isinstance(d, dict) or d.get("schema") not in READABLE_SCHEMAS:
         raise ModelFormatError(
-            f"{p}: schema {d.get('schema') if isinstance(d, dict) else None!r} is not {REPORT_SCHEMA!r}"
+            f"{p}: field 'schema' is {d.get('schema') if isinstance(d, dict) else None!r}; "
+            f"readable report versions are {list(READABLE_SCHEMAS)}"
         )
     return d

@@ -1,10 +1,11 @@
 """Figure of a segmentation like Matsuo's Fig. 8 / 13: time on x, primitives as coloured bands.
 
-Rows: the CFI over time [N] (context), the primitive of every frame as coloured bands labelled
-in place (its full name, e.g. "1 clockwise+counterclockwise", in its widest band, its id in the
-others), and — when the log has labels — the ground-truth groups
-beneath, each group drawn in the colour of the primitive that covers most of its frames, so
-agreement reads as matching colours without a legend.
+Rows: the CFI over time [N] (context), the primitive of every frame as coloured bands, every
+segment labelled with its primitive id (inside the band, or just above it with a leader when the
+band is too narrow), and — when the log has labels — the ground-truth groups beneath, each
+segment with its full label, drawn in the colour of the primitive that covers most of the group's
+frames so that agreement reads as matching colours. The legend (right, outside the data) names
+each primitive: ``"<id>: noncontact"`` or ``"<id>: contact (<demo labels it covers>)"``.
 """
 
 from __future__ import annotations
@@ -21,9 +22,11 @@ from pbd.errors import ConfigError
 from pbd.features.cfi import log_cfi
 from pbd.segmentation.metrics import contingency
 
-__all__ = ["check_plot_path", "plot_segmentation"]
+__all__ = ["check_plot_path", "plot_segmentation", "primitive_names"]
 
 _GREYS = ("#bdbdbd", "#969696", "#d9d9d9", "#737373")
+_MAX_LEVELS = 3
+"""Levels of labels above a band row (for bands too narrow for their label)."""
 
 
 def _runs(labels: NDArray[Any], time: NDArray[np.float64]) -> list[tuple[Any, float, float]]:
@@ -37,15 +40,10 @@ def _runs(labels: NDArray[Any], time: NDArray[np.float64]) -> list[tuple[Any, fl
     return [(labels[s], float(edges[s]), float(edges[e])) for s, e in zip(starts, ends, strict=True)]
 
 
-def _band_row(
-    ax: Any, runs: list[tuple[Any, float, float]], colour: dict[Any, Any], text: dict[Any, str], short: dict[Any, str]
-) -> None:
-    """Coloured bands; each label's full name in its widest run (or just above it when the run is
-    too narrow), a short tag in the other runs where it fits. Text widths are measured."""
-    widest: dict[Any, int] = {}
-    for i, (lab, a, b) in enumerate(runs):
-        if lab not in widest or (b - a) > (runs[widest[lab]][2] - runs[widest[lab]][1]):
-            widest[lab] = i
+def _band_row(ax: Any, runs: list[tuple[Any, float, float]], colour: dict[Any, Any], text: dict[Any, str]) -> int:
+    """Coloured bands, each labelled with its own ``text[label]``: inside the band when it fits
+    (text widths are measured), else just above that band with a short leader, on the lowest
+    level free of other labels. Returns the number of levels used above the row."""
     ax.set_yticks([])
     ax.set_ylim(0, 1)
     fig = ax.figure
@@ -57,35 +55,61 @@ def _band_row(
         return float(inv.transform((bb.x1, 0))[0] - inv.transform((bb.x0, 0))[0])
 
     placed: list[tuple[float, float, int]] = []  # (x0, x1, level) of labels above the row
-    for i, (lab, a, b) in enumerate(runs):
+    for lab, a, b in runs:
         ax.axvspan(a, b, color=colour[lab], lw=0)
         mid = 0.5 * (a + b)
-        full = widest[lab] == i
-        txt = ax.text(mid, 0.5, text[lab] if full else short[lab], ha="center", va="center", fontsize=8)
-        w = width(txt)
-        if w * 1.1 < (b - a):
-            if full:
-                txt.set_bbox({"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.75})
+        fits = False
+        for size in (8.0, 7.0, 6.0):
+            txt = ax.text(mid, 0.5, text[lab], ha="center", va="center", fontsize=size)
+            if width(txt) * 1.08 < (b - a):
+                txt.set_bbox({"boxstyle": "round,pad=0.12", "fc": "white", "ec": "none", "alpha": 0.7})
+                fits = True
+                break
+            txt.remove()
+        if fits:
             continue
-        txt.remove()
-        if not full:
-            continue
-        x0, x1 = mid - 0.55 * w, mid + 0.55 * w
+        small = ax.text(mid, 1.0, text[lab], ha="center", va="bottom", fontsize=7)
+        w = width(small)
+        small.remove()
+        x0, x1 = mid - 0.6 * w, mid + 0.6 * w
         level = 0
-        while any(lv == level and not (x1 < p0 or x0 > p1) for p0, p1, lv in placed):
+        while level < _MAX_LEVELS - 1 and any(lv == level and not (x1 < p0 or x0 > p1) for p0, p1, lv in placed):
             level += 1
         placed.append((x0, x1, level))
         ax.annotate(
             text[lab],
             (mid, 1.0),
-            xytext=(0, 4 + 10 * level),
+            xytext=(0, 3 + 9 * level),
             textcoords="offset points",
             ha="center",
             va="bottom",
             fontsize=7,
             annotation_clip=False,
-            arrowprops={"arrowstyle": "-", "lw": 0.6, "color": "0.3"},
+            arrowprops={"arrowstyle": "-", "lw": 0.5, "color": "0.35", "shrinkA": 0, "shrinkB": 0},
         )
+    return 1 + max((lv for _, _, lv in placed), default=-1)
+
+
+def primitive_names(sequence: Any) -> dict[int, str]:
+    """Legend name of each primitive: ``"<id>: <kind>"`` (noncontact / contact), plus the demo
+    labels that cover at least a quarter of its frames (or its label) for a contact primitive."""
+    out = {}
+    for p in sequence.primitives:
+        counts = p.extra.get("labels") if isinstance(p.extra, dict) else None
+        tag = ""
+        if p.kind != "noncontact":
+            if counts:
+                total = sum(counts.values())
+                tag = "+".join(str(k) for k, v in counts.items() if v >= 0.25 * total)
+            tag = tag or (str(p.label) if p.label not in (None, "", p.kind) else "")
+        out[p.id] = f"{p.id}: {p.kind}" + (f" ({tag})" if tag else "")
+    return out
+
+
+def _wrap(name: str, width: int = 30) -> str:
+    import textwrap
+
+    return "\n".join(textwrap.wrap(name.replace("+", " + "), width=width, subsequent_indent="   ")) or name
 
 
 def check_plot_path(path: str | os.PathLike[str]) -> str:
@@ -130,26 +154,16 @@ def plot_segmentation(
     cmap = plt.get_cmap("tab10")
     ids = [p.id for p in sequence.primitives]
     colour = {pid: cmap(i % 10) for i, pid in enumerate(ids)}
-    names = {}
-    for p in sequence.primitives:
-        counts = p.extra.get("labels") if isinstance(p.extra, dict) else None
-        if p.kind == "noncontact":
-            tag = "noncontact"
-        elif counts:
-            total = sum(counts.values())
-            tag = "+".join(k for k, v in counts.items() if v >= 0.25 * total) or str(p.label)
-        else:
-            tag = p.label or p.kind
-        names[p.id] = f"{p.id} {tag}"
+    names = primitive_names(sequence)
     rows = 3 if truth is not None else 2
     fig, axes = plt.subplots(
         rows,
         1,
-        figsize=(11, 1.9 + 0.8 * rows),
+        figsize=(12, 2.3 + 1.0 * rows),
         sharex=True,
-        gridspec_kw={"height_ratios": [2.2] + [0.7] * (rows - 1), "hspace": 0.55},
+        gridspec_kw={"height_ratios": [2.2] + [0.7] * (rows - 1)},
     )
-    fig.subplots_adjust(left=0.1, right=0.98, top=0.86, bottom=0.12, hspace=0.55)
+    fig.subplots_adjust(left=0.09, right=0.8, top=0.88, bottom=0.1, hspace=0.9)
     axes[-1].set_xlim(t[0], t[-1])  # before the band rows: their labels are measured in data units
     ax = axes[0]
     if cfi is None and sequence.method != "tactile":
@@ -165,7 +179,7 @@ def plot_segmentation(
         ax.set_ylabel(f"mean reading [{log.layout.reading_units}]")
     for pid, a, b in _runs(pred, t):
         ax.axvspan(a, b, color=colour[pid], alpha=0.12, lw=0)
-    _band_row(axes[1], _runs(pred, t), colour, names, {pid: str(pid) for pid in ids})
+    _band_row(axes[1], _runs(pred, t), colour, {pid: str(pid) for pid in ids})
     axes[1].set_ylabel(
         f"primitives\n({sequence.method}, K={len(ids)})", rotation=0, ha="right", va="center", fontsize=9
     )
@@ -176,11 +190,21 @@ def plot_segmentation(
         for j, g in enumerate(gu):  # each group in the colour of the primitive covering most of it
             pid = pu[int(np.argmax(table[:, j]))]
             tcol[g] = colour.get(pid, _GREYS[j % len(_GREYS)])
-        _band_row(
-            axes[2], _runs(truth, t), tcol, {g: g for g in tcol}, {g: g if len(g) <= 4 else g[:3] + "." for g in tcol}
-        )
+        _band_row(axes[2], _runs(truth, t), tcol, {g: g for g in tcol})
         axes[2].set_ylabel("ground\ntruth", rotation=0, ha="right", va="center", fontsize=9)
     axes[-1].set_xlabel("time [s]")
+    from matplotlib.patches import Patch
+
+    handles = [Patch(color=colour[pid], label=_wrap(names[pid])) for pid in ids]
+    fig.legend(
+        handles=handles,
+        loc="center left",
+        bbox_to_anchor=(0.81, 0.5),
+        fontsize=8,
+        frameon=False,
+        title="primitives",
+        title_fontsize=8,
+    )
     meta = log.meta if isinstance(log.meta, dict) else {}
     # the task, else the recording's file name (an imported CSV often has no task)
     task = meta.get("task") or (Path(str(meta["source"])).name if meta.get("source") else "") or "segmentation"
