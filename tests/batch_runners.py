@@ -40,3 +40,23 @@ def echo(input_path, *, out_dir, seed=0, progress=False, robot="r", method="m", 
     }
     (out / "report.json").write_text(json.dumps({"summary": summary}))
     return summary
+
+
+def report_writer(input_path, *, out_dir, seed=0, progress=False, k=2, **kw):
+    """Like run_pipeline: writes report/report.json + report.md naming files in out_dir; fails its
+    thresholds for k == 3 (``passed`` False) and passes otherwise."""
+    out = Path(out_dir)
+    (out / "report").mkdir(parents=True)
+    (out / "exec.h5").write_bytes(b"h5")
+    report = {
+        "schema": "pbd.report/2",
+        "inputs": {"demo": str(input_path), "execution": str(out / "exec.h5")},
+        "summary": {"force_rms_rel_target": 0.01 * k},
+    }
+    (out / "report" / "report.json").write_text(json.dumps(report))
+    (out / "report" / "report.md").write_text(f"execution: `{out / 'exec.h5'}`\n")
+    return {
+        "force_rms_rel_target": 0.01 * k,
+        "passed": k != 3,
+        "paths": {"execution": str(out / "exec.h5"), "report_json": str(out / "report" / "report.json")},
+    }

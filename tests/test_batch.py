@@ -88,7 +88,7 @@ def test_local_engine_records_failures_and_resumes(tmp_path):
     failed = [r for r in rows if r["status"] == "failed"]
     assert len(failed) == 5 and all("k=99 is not a valid" in r["error"] for r in failed)
     done = [r for r in rows if r["status"] == "done"]
-    assert {r["k"] for r in done} == {"2"} and all(r["report_status"] == "pass" for r in done)
+    assert {r["k"] for r in done} == {"2"} and all(r["report_status"] == "PASS" for r in done)
     assert float(done[0]["force_rms_rel_steady"]) == pytest.approx(0.021)
     assert list(rows[0])[:5] == ["item", "status", "error", "input", "robot"]
     # rerun: the 5 done items are skipped, only the 5 failed ones are retried
@@ -233,3 +233,27 @@ def test_spec_seed_must_be_a_valid_random_state(tmp_path):
     path.write_text(path.read_text().replace("seed = 3", "seed = -1"))
     with pytest.raises(ConfigError, match=r"seed must be an integer in \[0, 2\*\*32 - 1\], got -1"):
         load_spec(path)
+
+
+def test_items_point_at_their_final_folder_and_report_pass_or_fail(tmp_path):
+    path = _spec(tmp_path, n_logs=2, body="[sweep]\nk = [2, 3]\n", runner="batch_runners:report_writer")
+    out = tmp_path / "out"
+    res = run_batch(path, out, workers=1, progress=False)
+    assert (res.ran, res.failed) == (4, 0)
+    spec = load_spec(path)
+    for it in spec.items:
+        final = (out / "items" / it.item).resolve()
+        rec = read_status(out, it.item)
+        for p in rec["summary"]["paths"].values():  # every path names the final folder, and exists
+            assert Path(p).resolve().parent in (final / "run", final / "run" / "report") and Path(p).exists()
+        report = json.loads((final / "run" / "report" / "report.json").read_text())
+        assert Path(report["inputs"]["execution"]).resolve() == final / "run" / "exec.h5"
+        assert Path(report["inputs"]["demo"]).resolve() == Path(it.input).resolve()  # inputs untouched
+        md = (final / "run" / "report" / "report.md").read_text()
+        assert ".tmp-" not in md and str(final / "run" / "exec.h5") in md
+        assert rec["report_status"] == ("FAIL" if it.params["k"] == 3 else "PASS")
+    rows = _read_csv(out / "summary.csv")
+    assert sorted(r["report_status"] for r in rows) == ["FAIL", "FAIL", "PASS", "PASS"]
+    assert sorted(float(r["force_rms_rel_target"]) for r in rows) == [0.02, 0.02, 0.03, 0.03]
+    agg = _read_csv(out / "aggregate.csv")
+    assert agg[0]["passed"] == "2"

@@ -8,11 +8,11 @@ from pathlib import Path
 from typing import Any
 
 from pbd.batch.engines import ENGINES, run_local, run_ray
-from pbd.batch.progress import ProgressBar
 from pbd.batch.spec import BatchSpec, load_spec
 from pbd.batch.store import ItemResult, clean_partial, read_status
 from pbd.batch.summary import write_summary
 from pbd.errors import ConfigError
+from pbd.progress import Progress
 
 __all__ = ["BatchResult", "run_batch"]
 
@@ -72,14 +72,14 @@ def run_batch(
             skipped += 1
         else:
             pending.append(it)
-    bar = ProgressBar(len(pending), enabled=progress and bool(pending))
+    bar = Progress(len(pending), "batch", unit="item", decimals=0, enabled=progress and bool(pending))
     counts = {"ran": 0, "failed": 0}
 
     def on_result(rec: ItemResult) -> None:
         ok = rec.get("status") == "done"
         counts["ran"] += 1
         counts["failed"] += 0 if ok else 1
-        bar.update(ok=ok)
+        bar.update(counts["ran"], note=f"{counts['ran'] - counts['failed']} done, {counts['failed']} failed")
 
     interrupted = False
     try:
@@ -92,7 +92,7 @@ def run_batch(
         interrupted = True
         raise
     finally:
-        bar.close()
+        bar.close(note="interrupted" if interrupted else "")
         clean_partial(out)
         rows, agg = write_summary(spec, out)
     return BatchResult(out, skipped, counts["ran"], counts["failed"], interrupted, rows, agg)

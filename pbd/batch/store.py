@@ -4,7 +4,11 @@ Layout of ``DIR``::
 
     DIR/items/<item>/            everything the pipeline wrote for the item, plus
     DIR/items/<item>/status.json {"schema": "pbd.batch-item/1", "item", "status": "done"|"failed",
-                                  "error", "input", "params", "summary", "wall_time_s", ...}
+                                  "error", "input", "params", "summary", "report_status": "PASS"|"FAIL",
+                                  "wall_time_s", ...}
+
+Every path in ``status.json`` and in the item's ``report.json`` / ``report.md`` names the final
+folder ``DIR/items/<item>/...``, not the temporary one the run wrote into.
     DIR/items/.<item>.tmp-*      a run in progress (never counted; removed on the next run)
     DIR/summary.csv              one row per item (written at the end, and on Ctrl-C)
     DIR/aggregate.csv            headline figures per robot and method
@@ -30,7 +34,17 @@ from pbd._io import to_jsonable
 from pbd.batch.spec import BatchItem
 from pbd.errors import ConfigError, PbdError
 
-__all__ = ["ITEM_SCHEMA", "ItemResult", "clean_partial", "item_dir", "read_status", "resolve_runner", "run_item"]
+__all__ = [
+    "ITEM_SCHEMA",
+    "ItemResult",
+    "clean_partial",
+    "item_dir",
+    "read_status",
+    "report_status",
+    "resolve_runner",
+    "retarget_paths",
+    "run_item",
+]
 
 ITEM_SCHEMA = "pbd.batch-item/1"
 ItemResult = dict[str, Any]
@@ -72,6 +86,42 @@ def resolve_runner(spec: str) -> Callable[..., dict[str, Any]]:
     return fn
 
 
+def retarget_paths(obj: Any, old: str, new: str) -> Any:
+    """Copy of a JSON-able ``obj`` with every string that is ``old`` or starts with ``old/`` moved to ``new``."""
+    if isinstance(obj, dict):
+        return {k: retarget_paths(v, old, new) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [retarget_paths(v, old, new) for v in obj]
+    if isinstance(obj, str) and (obj == old or obj.startswith(old + os.sep)):
+        return new + obj[len(old) :]
+    return obj
+
+
+def _point_reports_at(folder: Path, old: str, new: str) -> None:
+    """Make the reports a run wrote in ``folder`` (still the temporary one) name ``new`` instead of ``old``."""
+    for path in folder.rglob("report.json"):
+        try:
+            d = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError):
+            continue
+        path.write_text(json.dumps(retarget_paths(d, old, new), indent=2, allow_nan=False), encoding="utf-8")
+    for path in folder.rglob("report.md"):
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError:
+            continue
+        path.write_text(text.replace(old + os.sep, new + os.sep), encoding="utf-8")
+
+
+def report_status(summary: dict[str, Any]) -> str:
+    """``"PASS"`` / ``"FAIL"`` of a pipeline summary (its ``passed``), ``""`` if it has none."""
+    passed = summary.get("passed") if isinstance(summary, dict) else None
+    if isinstance(passed, bool):
+        return "PASS" if passed else "FAIL"
+    status = str(summary.get("status", "")).upper() if isinstance(summary, dict) else ""
+    return status if status in ("PASS", "FAIL") else ""
+
+
 def _pipeline_kwargs(item: BatchItem) -> dict[str, Any]:
     kw = {k: v for k, v in item.params.items() if k != "controller"}
     if item.params.get("controller"):
@@ -101,7 +151,10 @@ def run_item(item: BatchItem, out_dir: str, runner: str = "pbd.pipeline:run_pipe
     try:
         fn = resolve_runner(runner)
         summary = fn(item.input, out_dir=tmp / "run", seed=item.seed, progress=False, **_pipeline_kwargs(item))
-        record.update(status="done", error="", summary=to_jsonable(summary or {}))
+        # the run wrote into the temporary folder: its record and reports name the final one
+        summary = retarget_paths(to_jsonable(summary or {}), str(tmp), str(final))
+        _point_reports_at(tmp, str(tmp), str(final))
+        record.update(status="done", error="", summary=summary, report_status=report_status(summary))
     except Exception as exc:  # recorded, the batch goes on
         msg = str(exc) if isinstance(exc, PbdError) else f"{type(exc).__name__}: {exc}"
         record.update(status="failed", error=msg.splitlines()[0] if msg else type(exc).__name__, summary={})

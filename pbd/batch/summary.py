@@ -11,11 +11,13 @@ from typing import Any
 
 from pbd._io import atomic_path
 from pbd.batch.spec import BatchSpec
-from pbd.batch.store import ItemResult, read_status
+from pbd.batch.store import ItemResult, read_status, report_status
 
 __all__ = ["HEADLINE", "TIMING_COLUMNS", "aggregate", "summary_rows", "write_summary"]
 
 HEADLINE = (
+    "force_rms_rel_target",
+    "force_rms_rel_cmd_target",
     "force_rms_rel_steady",
     "cfi_rel_error_max",
     "roundtrip_agreement",
@@ -24,6 +26,8 @@ HEADLINE = (
     "nonfinite_torques",
     "wall_time_s",
     "realtime_factor",
+    "object_creep_speed_m_s",
+    "object_creep_rate_rad_s",
 )
 """Figures copied from each item's report summary."""
 TIMING_COLUMNS = ("wall_time_s", "realtime_factor", "item_wall_time_s")
@@ -46,7 +50,7 @@ def summary_rows(spec: BatchSpec, out_dir: str | os.PathLike[str]) -> list[dict[
             row[p] = flat.get(p, "")
         for h in HEADLINE:
             row[h] = summ.get(h, "")
-        row["report_status"] = summ.get("status", "") if rec.get("status") == "done" else ""
+        row["report_status"] = (rec.get("report_status") or report_status(summ)) if rec.get("status") == "done" else ""
         row["item_wall_time_s"] = rec.get("wall_time_s", "")
         rows.append(row)
     return rows
@@ -72,9 +76,14 @@ def aggregate(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         def vals(key: str, rows_: list[dict[str, Any]] = done) -> list[float]:
             return [v for v in (_num(r.get(key)) for r in rows_) if v is not None]
 
-        fr, ag, cf, so = vals("force_rms_rel_steady"), vals("roundtrip_agreement"), vals("cfi_rel_error_max"), vals(
-            "same_order"
+        fr, ag, cf, so = (
+            vals("force_rms_rel_steady"),
+            vals("roundtrip_agreement"),
+            vals("cfi_rel_error_max"),
+            vals("same_order"),
         )
+        ft = vals("force_rms_rel_target")
+        passed = [r for r in done if r.get("report_status") == "PASS"]
         out.append(
             {
                 "robot": robot,
@@ -82,6 +91,9 @@ def aggregate(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "items": len(rs),
                 "done": len(done),
                 "failed": len(rs) - len(done),
+                "passed": len(passed),
+                "force_rms_rel_target_mean": sum(ft) / len(ft) if ft else "",
+                "force_rms_rel_target_max": max(ft) if ft else "",
                 "force_rms_rel_steady_mean": sum(fr) / len(fr) if fr else "",
                 "force_rms_rel_steady_max": max(fr) if fr else "",
                 "cfi_rel_error_max_mean": sum(cf) / len(cf) if cf else "",

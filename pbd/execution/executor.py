@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from pbd.control.ramp import minimum_jerk
 from pbd.errors import ConfigError, SceneError
-from pbd.execution.progress import ProgressBar
+from pbd.progress import ProgressBar
 from pbd.execution.recorder import ExecutionRecorder
 from pbd.execution.schedule import Phase, Schedule, TransitionTiming, build_schedule, offset_posture, phase_codes
 from pbd.execution.virtual_glove import make_virtual_glove

@@ -18,7 +18,7 @@ import numpy as np
 
 from pbd._io import atomic_path
 from pbd.errors import LogFormatError, SceneError
-from pbd.execution.progress import ProgressBar
+from pbd.progress import ProgressBar
 from pbd.robot.render import gl_context
 
 __all__ = ["FrameRenderer", "render_log_video", "scene_for_log"]
