@@ -350,3 +350,134 @@ def test_report_writes_nan_as_null(tmp_path):
     assert d["summary"]["roundtrip_agreement"] is None
     assert d["roundtrip"] is None
     assert d["checks"]["roundtrip_agreement"] is False
+
+
+# ------------------------------------------------------------------------------------------- three pairs
+@pytest.mark.parametrize(("sag", "error", "force"), [(0.04, 0.05, 5.0), (0.0, 0.2, 12.0), (0.1, 0.0, 0.7)])
+def test_three_pairs_closed_form(sag, error, force):
+    """Commanded = (1 - sag) x target on tip 0 during the hold; measured = commanded + error along the
+    normal. Then commanded vs target = sag, measured vs commanded = error / ((1 - sag) force) and
+    measured vs target = |sag force - error| / force (all along one axis)."""
+    log = make_exec_log(error=0.0, force=force)
+    t = log.channel_times("force_cmd")
+    hold = (t >= 1.2) & (t < 2.0)
+    f_tgt = log.channels["force_cmd"].copy()
+    f_cmd = f_tgt.copy()
+    f_cmd[hold, 0] *= 1.0 - sag
+    n0 = np.array([-1.0, 0.0, 0.0])
+    f_meas = f_cmd.copy()
+    f_meas[hold, 0] += error * n0
+    log.channels.update(force_target=f_tgt, force_cmd=f_cmd, force_meas=f_meas)
+    tr = force_tracking(log, settle_window=0.25)
+    assert tr["force_rms_rel_cmd_target"] == pytest.approx(sag, abs=1e-12)
+    assert tr["force_rms_rel_steady"] == pytest.approx(error / ((1 - sag) * force), abs=1e-12)
+    # measured = (1 - sag) f + error (same direction): |f - measured| = sag f - error
+    assert tr["force_rms_rel_target"] == pytest.approx(abs(sag * force - error) / force, abs=1e-12)
+    mvt = tr["pairs"]["measured_vs_target"]["steady"]["1"]["contacts"]
+    assert mvt["tipB"]["rms_abs"] == pytest.approx(0.0, abs=1e-12)
+    assert mvt["tipA"]["ref_rms"] == pytest.approx(force)
+    if sag > 0 or error > 0:
+        assert tr["pairs"]["measured_vs_target"]["worst_at"] == {"primitive": "1", "contact": "tipA"}
+
+
+def test_pass_fail_uses_measured_vs_target():
+    """The controller tracks its command exactly, the command sags 4 % below the target: FAIL on
+    force_rms_rel_target although measured vs commanded is 0."""
+    log = make_exec_log(error=0.0, force=5.0)
+    t = log.channel_times("force_cmd")
+    hold = (t >= 1.2) & (t < 2.0)
+    log.channels["force_cmd"] = log.channels["force_cmd"].copy()
+    log.channels["force_cmd"][hold, 1] *= 0.96
+    log.channels["force_meas"] = log.channels["force_cmd"].copy()
+    seq = make_sequence(log.layout, cfi_human=np.ones(6))
+    report = evaluate(log, seq, model=LabelModel(), targets=FakeTargets(np.ones(6)))
+    s = report["summary"]
+    assert s["force_rms_rel_target"] == pytest.approx(0.04, abs=1e-12)
+    assert s["force_rms_rel_cmd_target"] == pytest.approx(0.04, abs=1e-12)
+    assert s["force_rms_rel_steady"] == pytest.approx(0.0, abs=1e-12)
+    assert s["force_worst_contact"] == "tipB" and s["force_worst_primitive"] == "1"
+    assert report["checks"]["force_rms_rel_target"] is False
+    assert report["checks"]["force_rms_rel_steady"] is True
+    md = __import__("pbd.evaluation", fromlist=["render_markdown"]).render_markdown(report, {})
+    assert "measured vs target" in md and "commanded vs target" in md and "measured vs commanded" in md
+    assert "| 1 | tipB | 5 | 4.00 % (0.2 N) | 4.00 % (0.2 N) | 0.00 % (0 N) |" in md
+
+
+def test_contacts_are_named_by_finger():
+    from pbd.evaluation import contact_names
+
+    log = make_exec_log()
+    assert contact_names(log, 2) == ["tipA", "tipB"]  # unknown robot: the link names
+    log.meta["fingers"] = ["thumb", "index"]
+    assert force_tracking(log)["contacts"] == ["thumb", "index"]
+    assert set(force_tracking(log)["steady"]["1"]["contacts"]) == {"thumb", "index"}
+    # a log without "fingers" from a known robot: the config's fingers in the log's tip order
+    del log.meta["fingers"]
+    log.meta["robot"] = "allegro_right"
+    log.meta["fingertips"] = ["link_15.0_tip", "link_3.0_tip"]
+    assert contact_names(log, 2) == ["thumb", "index"]
+
+
+def test_old_reports_still_load(tmp_path):
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps({"schema": "pbd.report/1", "summary": {"force_rms_rel_steady": 0.01}}))
+    assert load_report(path)["summary"]["force_rms_rel_steady"] == 0.01
+    path.write_text(json.dumps({"schema": "pbd.report/9"}))
+    from pbd.errors import PbdError
+
+    with pytest.raises(PbdError, match=r"field 'schema' is 'pbd.report/9'; readable report versions"):
+        load_report(path)
+
+
+def test_markdown_of_a_version_1_report():
+    from pbd.evaluation import render_markdown
+
+    log = make_exec_log(error=0.05, force=5.0)
+    seq = make_sequence(log.layout, cfi_human=np.ones(6))
+    report = evaluate(log, seq, model=LabelModel(), targets=FakeTargets(np.ones(6)))
+    for key in ("force_rms_rel_target", "force_rms_abs_target", "force_rms_rel_cmd_target", "object_creep_speed_m_s"):
+        report["summary"].pop(key)
+    report["tracking"].pop("pairs")
+    report.pop("creep")
+    report["thresholds"].pop("force_rms_rel_target")
+    report["checks"].pop("force_rms_rel_target")
+    md = render_markdown(report, {})
+    assert "measured vs commanded" in md and "| 1 | tipA |" in md
+
+
+# ------------------------------------------------------------------------------------------- creep
+@pytest.mark.parametrize(("v", "w"), [((0.001, -0.002, 0.0005), 0.05), ((0.0, 0.0, 0.0), 0.0), ((0.0, 0.0, 1e-5), -0.3)])
+def test_object_creep_of_a_constant_motion(v, w):
+    """The object translates at v [m/s] and turns at w [rad/s] about a tilted axis during the hold."""
+    from pbd.evaluation import object_creep
+
+    log = make_exec_log()
+    t = log.channel_times("object_pose")
+    dt_hold = np.clip(t - 1.2, 0.0, None)
+    axis = np.array([1.0, 2.0, -2.0]) / 3.0
+    pose = log.channels["object_pose"].copy()
+    pose[:, :3] = np.array([0.1, 0.2, 0.3]) + dt_hold[:, None] * np.asarray(v)
+    ang = w * dt_hold
+    pose[:, 3] = np.cos(ang / 2)
+    pose[:, 4:] = np.sin(ang / 2)[:, None] * axis
+    log.channels["object_pose"] = pose
+    cr = object_creep(log, settle_window=0.25)
+    (h,) = cr["per_hold"]
+    assert h["speed_m_s"] == pytest.approx(np.linalg.norm(v), rel=1e-9, abs=1e-12)
+    assert h["rate_rad_s"] == pytest.approx(abs(w), rel=1e-9, abs=1e-12)
+    assert cr["speed_m_s"] == h["speed_m_s"] and cr["rate_rad_s"] == h["rate_rad_s"]
+
+
+def test_object_creep_ignores_noise_and_a_settling_wobble():
+    """A least-squares slope: zero-mean noise and a decaying wobble at the hold's start hardly count."""
+    from pbd.evaluation import object_creep
+
+    log = make_exec_log()
+    t = log.channel_times("object_pose")
+    rng = np.random.default_rng(3)
+    pose = log.channels["object_pose"].copy()
+    pose[:, 0] = 2e-4 * rng.standard_normal(t.size) + 1e-3 * np.exp(-np.clip(t - 1.2, 0, None) / 0.02) * (t >= 1.2)
+    log.channels["object_pose"] = pose
+    cr = object_creep(log, settle_window=0.25)
+    # 550 samples of 0.2 mm noise over 0.55 s: slope standard error ~ 0.2 mm / (0.55 s sqrt(550/12)) ~ 0.05 mm/s
+    assert cr["speed_m_s"] < 2.5e-4

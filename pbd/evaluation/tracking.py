@@ -64,7 +64,7 @@ def contact_names(log: Any, m: int) -> list[str]:
 
             cfg = load_robot_config(robot)
             frames = list(cfg.fingertip_frames)
-            if sorted(frames) == sorted(tips) and len(set(cfg.fingers)) == len(frames):
+            if all(tip in frames for tip in tips) and len(set(tips)) == len(tips):
                 return [cfg.fingers[frames.index(tip)] for tip in tips]
         except Exception:  # an unknown or unreadable robot: fall back to the link names
             pass
