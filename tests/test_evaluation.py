@@ -446,7 +446,9 @@ def test_markdown_of_a_version_1_report():
 
 
 # ------------------------------------------------------------------------------------------- creep
-@pytest.mark.parametrize(("v", "w"), [((0.001, -0.002, 0.0005), 0.05), ((0.0, 0.0, 0.0), 0.0), ((0.0, 0.0, 1e-5), -0.3)])
+@pytest.mark.parametrize(
+    ("v", "w"), [((0.001, -0.002, 0.0005), 0.05), ((0.0, 0.0, 0.0), 0.0), ((0.0, 0.0, 1e-5), -0.3)]
+)
 def test_object_creep_of_a_constant_motion(v, w):
     """The object translates at v [m/s] and turns at w [rad/s] about a tilted axis during the hold."""
     from pbd.evaluation import object_creep

@@ -103,7 +103,7 @@ def plot_force_tracking(
         title = names[j] + ("   —   steady RMS error (worst primitive): " + ", ".join(parts) if parts else "")
         ax.set_title(title, fontsize=8.5, loc="left")
     axes[-1, 0].set_xlabel("execution time [s]   (grey: steady-state windows)", fontsize=9)
-    handles, labels = axes[0, 0].get_legend_handles_labels()
+    handles, _ = axes[0, 0].get_legend_handles_labels()
     handles.append(Patch(color="0.93", label="steady window"))
     fig.legend(handles=handles, loc="upper right", ncol=4, fontsize=8, frameon=False, bbox_to_anchor=(0.99, 0.995))
     fig.suptitle(f"Force tracking per finger — {log.meta.get('robot', '')}", fontsize=10, x=0.01, ha="left")

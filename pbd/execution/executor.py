@@ -29,12 +29,12 @@ from numpy.typing import NDArray
 
 from pbd.control.ramp import minimum_jerk
 from pbd.errors import ConfigError, SceneError
-from pbd.progress import ProgressBar
 from pbd.execution.recorder import ExecutionRecorder
 from pbd.execution.schedule import Phase, Schedule, TransitionTiming, build_schedule, offset_posture, phase_codes
 from pbd.execution.virtual_glove import make_virtual_glove
 from pbd.logs import DemoLog
 from pbd.primitives import PrimitiveSequence
+from pbd.progress import ProgressBar
 
 __all__ = ["ContactReader", "execute", "load_targets"]
 
