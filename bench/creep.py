@@ -17,7 +17,7 @@ setting (``name=value``):
 
 Last line: ``cpu_ratio_median=<median over cases of cpu(noslip) / cpu(0)>``.
 
-Usage: ``python bench/creep.py [--noslip 0 10] [--cases screw:allegro_right ...] [--seconds S]``
+Usage: ``python bench/creep.py [--noslip 0 10] [--cases screw:allegro_right held_out.h5:trifinger ...]``
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ import argparse  # noqa: E402
 import dataclasses  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 CASES = (
     "screw:allegro_right",
@@ -52,7 +53,8 @@ def _prepare(demo_name: str, robot: str, tactile_model: object) -> tuple:
     from pbd.targets import make_targets
     from pbd.targets.glove import glove_fixture, glove_params, glove_targets, glove_timing
 
-    demo = logs.load(demos_dir() / f"{demo_name}.h5")
+    path = Path(demo_name) if demo_name.endswith(".h5") else demos_dir() / f"{demo_name}.h5"
+    demo = logs.load(path)
     hand = load_hand(robot)
     if is_glove_layout(demo.layout):
         seq, _ = segment(demo, method="tactile", model=tactile_model, random_state=0)
@@ -68,7 +70,9 @@ def _prepare(demo_name: str, robot: str, tactile_model: object) -> tuple:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--noslip", type=int, nargs="+", default=[0, 10], help="noslip_iterations values")
-    ap.add_argument("--cases", nargs="+", default=list(CASES), help="DEMO:ROBOT (embedded demo names)")
+    ap.add_argument(
+        "--cases", nargs="+", default=list(CASES), help="DEMO:ROBOT (an embedded demo's name or a .h5 path)"
+    )
     args = ap.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
@@ -84,8 +88,8 @@ def main() -> None:
     ratios = []
     print(f"default_noslip_iterations={CONTACT_SETTINGS.noslip_iterations}")
     for case in args.cases:
-        demo_name, _, robot = case.partition(":")
-        if demo_name.startswith("mug") and tactile is None:
+        demo_name, _, robot = case.rpartition(":")
+        if tactile is None and "mug" in Path(demo_name).name:
             tactile = TactilePrimitiveClassifier().fit([logs.load(demos_dir() / "glove-training.h5")])
         demo, hand, seq, targets, fixture, timing, damping = _prepare(demo_name, robot, tactile)
         walls = {}
@@ -98,7 +102,7 @@ def main() -> None:
             walls[ns] = cpu
             cr = object_creep(log)
             tr = force_tracking(log)
-            name = f"creep_{demo_name}_{robot}_ns{ns}"
+            name = f"creep_{Path(demo_name).stem}_{robot}_ns{ns}"
             print(f"{name}_mm_s={1e3 * cr['speed_m_s']:.4f}")
             print(f"{name}_deg_s={57.29577951308232 * cr['rate_rad_s']:.4f}")
             print(f"{name}_mean_mm_s={1e3 * cr['speed_mean_m_s']:.4f}")

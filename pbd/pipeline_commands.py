@@ -82,8 +82,10 @@ def _run(args: argparse.Namespace) -> int:
         if name in paths:
             print(f"  {name:12s} {paths[name]}")
     print(
-        f"robot {s['robot']} ({s['fixture']} object): steady-state force RMS error {pct(s['force_rms_rel_steady'])} "
-        f"(worst fingertip x primitive), CFI vs target {pct(s['cfi_rel_error_max'])} (worst primitive), "
+        f"robot {s['robot']} ({s['fixture']} object): steady force RMS error measured vs target "
+        f"{pct(s.get('force_rms_rel_target'))} ({s.get('force_worst_contact')}, worst contact x primitive; "
+        f"commanded vs target {pct(s.get('force_rms_rel_cmd_target'))}, measured vs commanded "
+        f"{pct(s['force_rms_rel_steady'])}), CFI vs target {pct(s['cfi_rel_error_max'])} (worst primitive), "
         f"round trip {pct(s['roundtrip_agreement'])} ({'same' if s['same_order'] else 'DIFFERENT'} order), "
         f"fallbacks {s['fallbacks']}, non-finite torques {s['nonfinite_torques']}"
     )

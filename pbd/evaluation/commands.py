@@ -112,7 +112,9 @@ def _print_summary(report: dict[str, Any]) -> None:
         return "—" if x is None or not np.isfinite(x) else f"{100 * x:.2f} %"
 
     print(
-        f"force RMS error (steady, worst): {pct(s['force_rms_rel_steady'])}   CFI vs target (worst): "
+        f"force RMS error (steady, worst) measured vs target: {pct(s.get('force_rms_rel_target'))} "
+        f"({s.get('force_worst_contact')}), commanded vs target: {pct(s.get('force_rms_rel_cmd_target'))}, "
+        f"measured vs commanded: {pct(s['force_rms_rel_steady'])}   CFI vs target (worst): "
         f"{pct(s['cfi_rel_error_max'])}   round trip: {pct(s['roundtrip_agreement'])} "
         f"({'same' if s['same_order'] else 'different'} order)   fallbacks: {s['fallbacks']}   "
         f"non-finite torques: {s['nonfinite_torques']}   {'PASS' if report['passed'] else 'FAIL'}"
