@@ -29,6 +29,7 @@ COMMAND_MODULES = (
     "pbd.evaluation.commands",  # evaluate
     "pbd.pipeline_commands",  # run
     "pbd.batch.commands",  # batch
+    "pbd.viz.commands",  # view
 )
 
 

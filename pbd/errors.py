@@ -17,6 +17,7 @@ __all__ = [
     "LayoutError",
     "LogFormatError",
     "ModelFormatError",
+    "OptionalDependencyError",
     "OutputExistsError",
     "PbdError",
     "RobotModelError",
@@ -79,3 +80,7 @@ class ConfigError(PbdError):
 
 class OutputExistsError(PbdError):
     """An output file exists already (pass ``--force`` / ``overwrite=True``) or would overwrite an input."""
+
+
+class OptionalDependencyError(PbdError):
+    """A feature needs a package of an optional extra (e.g. ``pip install 'pbd[viz]'``) that is not installed."""
