@@ -9,6 +9,7 @@
       exec.h5              the execution log (pbd.demo/1, same layout and rate as the demo)
       report/report.json   evaluation (pbd.report/1) + report.md + figures
       exec.mp4             with video=True
+      exec.rrd             with rrd=True: rerun recording of the execution (pbd.viz, extra pbd[viz])
 
 It is also the unit of work of the batch engine: a pure function of its arguments (``seed`` fixes
 the segmenter's initialisation), returning the report's summary with the paths written.
@@ -52,8 +53,8 @@ def default_demo() -> Path:
     return path
 
 
-def _check_outputs(out: Path, overwrite: bool, video: bool) -> None:
-    names = list(OUTPUT_FILES) + (["exec.mp4"] if video else [])
+def _check_outputs(out: Path, overwrite: bool, video: bool, rrd: bool = False) -> None:
+    names = list(OUTPUT_FILES) + (["exec.mp4"] if video else []) + (["exec.rrd"] if rrd else [])
     for name in names:
         check_output_path(out / name, overwrite=overwrite)
 
@@ -76,6 +77,7 @@ def run_pipeline(
     time_scale: float = 1.0,
     control_rate: float = 1000.0,
     targets_params: dict[str, Any] | None = None,
+    rrd: bool = False,
 ) -> dict[str, Any]:
     """Segment a demo, map its primitives to force targets, execute them, evaluate; write all to ``out_dir``.
 
@@ -108,6 +110,8 @@ def run_pipeline(
     time_scale, control_rate : see :func:`pbd.execution.execute`.
     targets_params : dict, optional
         Keyword arguments of :func:`pbd.targets.make_targets`.
+    rrd : bool
+        Also write ``exec.rrd``, a rerun recording of the execution (:func:`pbd.viz.write_recording`).
 
     Returns
     -------
@@ -128,7 +132,11 @@ def run_pipeline(
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"{out}: exists and is not a folder; give a folder for the outputs")
-    _check_outputs(out, overwrite, video)
+    _check_outputs(out, overwrite, video, rrd)
+    if rrd:  # the extra's error before the run, not after it
+        from pbd.viz._rerun import import_rerun
+
+        import_rerun()
     demo_file = Path(demo_path) if demo_path is not None else default_demo()
     demo = logs.load(demo_file)
     if method == "tactile" and model is None:
@@ -178,6 +186,12 @@ def run_pipeline(
             exec_log, out / "exec.mp4", scene=scene, overwrite=overwrite, progress=progress
         )
         extra_figures["video"] = "../exec.mp4"
+    if rrd:
+        from pbd.viz import write_recording
+
+        paths["rrd"] = write_recording(
+            exec_log, out / "exec.rrd", primitives=sequence, overwrite=overwrite, source=str(paths["execution"])
+        ).path
     report = evaluate(
         exec_log,
         sequence,

@@ -32,6 +32,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--time-scale", type=float, default=1.0, help="execution time per demo time (default 1)")
     p.add_argument("--seed", type=int, default=0, help="random state of the segmenter")
     p.add_argument("--video", action="store_true", help="also render exec.mp4 (offscreen)")
+    p.add_argument("--rrd", action="store_true", help="also write exec.rrd, a rerun recording (pbd view; pbd[viz])")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs in --out")
     p.set_defaults(func=_run)
@@ -63,6 +64,7 @@ def _run(args: argparse.Namespace) -> int:
             model=args.model,
             out_dir=args.out,
             video=args.video,
+            rrd=args.rrd,
             seed=args.seed,
             progress=not args.no_progress,
             overwrite=args.force,
@@ -78,7 +80,7 @@ def _run(args: argparse.Namespace) -> int:
 
     paths = s["paths"]
     print(f"outputs in {args.out}/")
-    for name in ("primitives", "model", "targets", "execution", "report_json", "report_md", "video"):
+    for name in ("primitives", "model", "targets", "execution", "report_json", "report_md", "video", "rrd"):
         if name in paths:
             print(f"  {name:12s} {paths[name]}")
     print(

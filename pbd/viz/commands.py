@@ -68,6 +68,6 @@ def _view(args: argparse.Namespace) -> int:
     if args.spawn:
         viewer = shutil.which("rerun")
         cmd = [viewer, str(out)] if viewer else [sys.executable, "-m", "rerun", str(out)]
-        subprocess.Popen(cmd, start_new_session=True)  # noqa: S603 - our own file, rerun's own viewer
+        subprocess.Popen(cmd, start_new_session=True)
         print(f"viewer: {' '.join(cmd)}")
     return 0

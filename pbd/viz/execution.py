@@ -81,9 +81,7 @@ def log_execution(
     model = scene.model
     qpos = np.asarray(log.channels["mj_qpos"], dtype=np.float64)
     if qpos.shape[1] != model.nq:
-        raise LogFormatError(
-            f"log's mj_qpos has {qpos.shape[1]} values per frame, the rebuilt scene has nq={model.nq}"
-        )
+        raise LogFormatError(f"log's mj_qpos has {qpos.shape[1]} values per frame, the rebuilt scene has nq={model.nq}")
     qtime = log.channel_times("mj_qpos")
     frames = decimated_frames(qtime, max_rate)
     t = qtime[frames]
@@ -95,9 +93,7 @@ def log_execution(
     if not is_glove_layout(log.layout) and scene.replica.pad_sites:
         sites = np.array([model.site(s).id for s in scene.replica.pad_sites])
         rows = np.clip(np.searchsorted(log.time, t - 1e-9), 0, log.n_frames - 1)
-        log_sensor_points(
-            rec, rr, "world/pads", log.layout, t, log.readings[rows], positions=poses.site_xpos[:, sites]
-        )
+        log_sensor_points(rec, rr, "world/pads", log.layout, t, log.readings[rows], positions=poses.site_xpos[:, sites])
         done["pads"] = int(sites.size)
 
     tips = [str(x) for x in log.meta.get("fingertips") or []]

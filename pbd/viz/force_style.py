@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["RAMP", "RADIUS_FRACTIONS", "full_scale", "reading_colors", "reading_radii", "sensor_spacing"]
+__all__ = ["RADIUS_FRACTIONS", "RAMP", "full_scale", "reading_colors", "reading_radii", "sensor_spacing"]
 
 RAMP = np.array(
     [

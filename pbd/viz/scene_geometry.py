@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from pbd.viz.timeline import time_column
 
-__all__ = ["BODIES_ROOT", "BodyPoses", "drawn_geoms", "log_body_poses", "log_static_geometry", "body_poses"]
+__all__ = ["BODIES_ROOT", "BodyPoses", "body_poses", "drawn_geoms", "log_body_poses", "log_static_geometry"]
 
 BODIES_ROOT = "world/bodies"
 """Parent entity of the bodies."""
