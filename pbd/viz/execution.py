@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from pbd.errors import LogFormatError
 from pbd.logs import DemoLog
+from pbd.viz.force_style import full_scale
 from pbd.viz.scene_geometry import body_poses, log_body_poses, log_static_geometry
 from pbd.viz.sensors import log_sensor_points
 from pbd.viz.states import log_state_changes
@@ -93,7 +94,16 @@ def log_execution(
     if not is_glove_layout(log.layout) and scene.replica.pad_sites:
         sites = np.array([model.site(s).id for s in scene.replica.pad_sites])
         rows = np.clip(np.searchsorted(log.time, t - 1e-9), 0, log.n_frames - 1)
-        log_sensor_points(rec, rr, "world/pads", log.layout, t, log.readings[rows], positions=poses.site_xpos[:, sites])
+        log_sensor_points(
+            rec,
+            rr,
+            "world/pads",
+            log.layout,
+            t,
+            log.readings[rows],
+            positions=poses.site_xpos[:, sites],
+            scale=full_scale(log.readings, log.layout.saturation),
+        )
         done["pads"] = int(sites.size)
 
     tips = [str(x) for x in log.meta.get("fingertips") or []]

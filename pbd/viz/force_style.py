@@ -1,7 +1,7 @@
 """How a sensor reading is drawn: a colour and a radius that grow with the reading.
 
-The reading is normalised by a full scale (the layout's saturation, else the largest reading in
-the log), ``u = clip(reading / full_scale, 0, 1)``. Colour: a fixed ramp dark blue (u = 0) -> green
+The reading is normalised by a full scale (the largest reading of the log, at most the layout's
+saturation), ``u = clip(reading / full_scale, 0, 1)``. Colour: a fixed ramp dark blue (u = 0) -> green
 -> yellow -> red (u = 1) (:data:`RAMP`, piecewise linear). Radius: ``(0.15 + 0.35 u) d`` with
 ``d`` the median nearest-neighbour distance of the sensors, so the points never hide one another
 whatever the device's size (a 9.5 mm pad or a 4 mm glove sensel).
@@ -29,11 +29,14 @@ RADIUS_FRACTIONS = (0.15, 0.35)
 
 
 def full_scale(readings: NDArray[np.float64], saturation: float | None) -> float:
-    """The reading drawn at full colour and size: ``saturation`` if given, else max(readings) (1 if all 0)."""
-    if saturation is not None and saturation > 0:
-        return float(saturation)
+    """The reading drawn at full colour and size: the log's largest reading, capped at ``saturation``.
+
+    (A 110 N pad pressed with 15 N would stay dark on a saturation scale.) 1 when nothing is pressed.
+    """
     top = float(np.max(readings)) if readings.size else 0.0
-    return top if top > 0 else 1.0
+    if saturation is not None and saturation > 0:
+        top = min(top, float(saturation))
+    return top if top > 0 else (float(saturation) if saturation else 1.0)
 
 
 def sensor_spacing(positions: NDArray[np.float64]) -> float:

@@ -24,6 +24,7 @@ from pbd.viz._rerun import import_rerun
 from pbd.viz.blueprint import make_blueprint
 from pbd.viz.execution import ARROW_SCALE, is_execution_log, log_execution
 from pbd.viz.features import log_features
+from pbd.viz.force_style import full_scale
 from pbd.viz.labels import log_labels, primitive_names
 from pbd.viz.sensors import log_sensor_points
 from pbd.viz.timeline import DEFAULT_MAX_RATE, decimated_frames
@@ -108,9 +109,10 @@ def write_recording(
             rec.save(str(tmp))
             rec.log("meta", rr.TextDocument(_meta_text(log, kind, source), media_type="text/markdown"), static=True)
             frames = decimated_frames(log.time, max_rate)
+            scale = full_scale(log.readings, log.layout.saturation)
             logged["sensors"] = {"frames": int(frames.size), "sensors": log.n_sensors}
             logged["sensors"].update(
-                log_sensor_points(rec, rr, "sensors", log.layout, log.time[frames], log.readings[frames])
+                log_sensor_points(rec, rr, "sensors", log.layout, log.time[frames], log.readings[frames], scale=scale)
             )
             logged["features"] = log_features(rec, rr, log)
             logged["labels"] = log_labels(rec, rr, log, primitives if kind == "demo" else None)

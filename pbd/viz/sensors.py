@@ -29,16 +29,19 @@ def log_sensor_points(
     readings: NDArray[np.float64],
     *,
     positions: NDArray[np.float64] | None = None,
+    scale: float | None = None,
 ) -> dict[str, float]:
     """Log ``layout``'s N sensors on ``entity`` at the K frames ``times`` (K,) [s] with ``readings`` (K, N).
 
     Static: the sensor names (labels) and, without ``positions``, the layout's positions (N, 3) [m].
     Per frame: colours and radii from the readings, and the points' positions (K, N, 3) [m] when
-    given. Returns ``{"full_scale": ..., "spacing": ...}`` (reading units, m).
+    given. ``scale`` is the full-scale reading (default :func:`~pbd.viz.force_style.full_scale` of
+    ``readings``; pass the whole log's when ``readings`` are a decimated part of it).
+    Returns ``{"full_scale": ..., "spacing": ...}`` (reading units, m).
     """
     r = np.asarray(readings, dtype=np.float64)
     k, n = r.shape
-    scale = full_scale(r, layout.saturation)
+    scale = full_scale(r, layout.saturation) if scale is None else float(scale)
     base = layout.positions if positions is None else np.asarray(positions)[0]
     spacing = sensor_spacing(base)
     static: dict[str, Any] = {"labels": list(layout.names), "show_labels": False}
