@@ -107,6 +107,8 @@ def write_recording(
         rec = rr.RecordingStream(APPLICATION_ID)
         try:
             rec.save(str(tmp))
+            for root in ("world", "sensors"):  # MuJoCo's and the layouts' convention
+                rec.log(root, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             rec.log("meta", rr.TextDocument(_meta_text(log, kind, source), media_type="text/markdown"), static=True)
             frames = decimated_frames(log.time, max_rate)
             scale = full_scale(log.readings, log.layout.saturation)
