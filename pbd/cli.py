@@ -69,6 +69,7 @@ COMMAND_MODULES = (
     "pbd.evaluation.commands",  # evaluate
     "pbd.pipeline_commands",  # run
     "pbd.batch.commands",  # batch
+    "pbd.viz.commands",  # view
 )
 """Command modules, in the order of ``pbd --help`` (modules only in :data:`COMMANDS` come after)."""
 

@@ -37,6 +37,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--seed", type=seed, default=0, help="random state of the segmenter")
     p.add_argument("--video", action="store_true", help="also render exec.mp4 (offscreen)")
+    p.add_argument("--rrd", action="store_true", help="also write exec.rrd, a rerun recording (pbd view; pbd[viz])")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs in --out")
     p.set_defaults(func=_run)
@@ -67,6 +68,7 @@ def _run(args: argparse.Namespace) -> int:
             model=args.model,
             out_dir=args.out,
             video=args.video,
+            rrd=args.rrd,
             seed=args.seed,
             progress=not args.no_progress,
             overwrite=args.force,
@@ -82,12 +84,14 @@ def _run(args: argparse.Namespace) -> int:
 
     paths = s["paths"]
     print(f"outputs in {args.out}/")
-    for name in ("primitives", "model", "targets", "execution", "report_json", "report_md", "video"):
+    for name in ("primitives", "model", "targets", "execution", "report_json", "report_md", "video", "rrd"):
         if name in paths:
             print(f"  {name:12s} {paths[name]}")
     print(
-        f"robot {s['robot']} ({s['fixture']} object): steady-state force RMS error {pct(s['force_rms_rel_steady'])} "
-        f"(worst fingertip x primitive), CFI vs target {pct(s['cfi_rel_error_max'])} (worst primitive), "
+        f"robot {s['robot']} ({s['fixture']} object): steady force RMS error measured vs target "
+        f"{pct(s.get('force_rms_rel_target'))} ({s.get('force_worst_contact')}, worst contact x primitive; "
+        f"commanded vs target {pct(s.get('force_rms_rel_cmd_target'))}, measured vs commanded "
+        f"{pct(s['force_rms_rel_steady'])}), CFI vs target {pct(s['cfi_rel_error_max'])} (worst primitive), "
         f"round trip {pct(s['roundtrip_agreement'])} ({'same' if s['same_order'] else 'DIFFERENT'} order), "
         f"fallbacks {s['fallbacks']}, non-finite torques {s['nonfinite_torques']}"
     )

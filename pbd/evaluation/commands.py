@@ -16,7 +16,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "evaluate",
         help="evaluate an execution log against its demo: force tracking, CFI, grasp health, round trip",
-        description="Write report.json (pbd.report/1), report.md and figures for an execution log. The round trip "
+        description="Write report.json (pbd.report/2), report.md and figures for an execution log. The round trip "
         "segments the execution with the demo's model (--model, else one refitted on the demo with the "
         "sequence's method and number of primitives).",
     )
@@ -123,7 +123,9 @@ def _print_summary(report: dict[str, Any]) -> None:
         return "—" if x is None or not math.isfinite(x) else f"{100 * x:.2f} %"
 
     print(
-        f"force RMS error (steady, worst): {pct(s['force_rms_rel_steady'])}   CFI vs target (worst): "
+        f"force RMS error (steady, worst) measured vs target: {pct(s.get('force_rms_rel_target'))} "
+        f"({s.get('force_worst_contact')}), commanded vs target: {pct(s.get('force_rms_rel_cmd_target'))}, "
+        f"measured vs commanded: {pct(s['force_rms_rel_steady'])}   CFI vs target (worst): "
         f"{pct(s['cfi_rel_error_max'])}   round trip: {pct(s['roundtrip_agreement'])} "
         f"({'same' if s['same_order'] else 'different'} order)   fallbacks: {s['fallbacks']}   "
         f"non-finite torques: {s['nonfinite_torques']}   {'PASS' if report['passed'] else 'FAIL'}"
