@@ -114,6 +114,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "the whole pipeline: segment a demo, map to force targets, execute in MuJoCo, evaluate",
     ),
     "batch": ("pbd.batch.commands", "run the pipeline over many logs and settings (resumable)"),
+    "view": (
+        "pbd.viz.commands",
+        "write a rerun recording (.rrd) of a demo or execution log, or open it in the rerun viewer",
+    ),
 }
 """Subcommand name -> (module whose ``register(subparsers)`` adds it, one-line help)."""
 

@@ -10,6 +10,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pbd.cli_args import number
+
 __all__ = ["register"]
 
 
@@ -28,7 +30,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--primitives", help="primitive sequence (pbd.primitives/1 JSON) to show as a state lane")
     p.add_argument(
         "--rate",
-        type=float,
+        type=number(0, low_open=True, unit="Hz"),
         default=30.0,
         help="largest rate [Hz] of 3-D frames (points, poses, arrows); time series keep every sample (default 30)",
     )
