@@ -2,7 +2,8 @@
 
 Each figure is the median wall time of ``--repeat`` runs of a new Python process that does what the
 ``pbd`` console script does (``from pbd.cli import main; sys.exit(main())``), so it includes the
-interpreter's own start-up, printed alone as ``python_s`` (``python -c pass``). ``eager_help_s``
+interpreter's own start-up, printed alone as ``python_s`` (``python -c pass``); ``*_cpu_s`` are the
+medians of the child's user + system CPU time, less sensitive than wall time to a loaded machine. ``eager_help_s``
 imports every command module before ``--help`` (what the CLI did before the lazy table, on this
 code). ``--root`` times another checkout instead (e.g. the main branch, for the old figures)::
 
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -29,15 +31,19 @@ EAGER = (
 )
 
 
-def _median_wall(cmd: list[str], *, env: dict[str, str], cwd: Path, repeat: int) -> float:
-    times = []
+def _median_times(cmd: list[str], *, env: dict[str, str], cwd: Path, repeat: int) -> tuple[float, float]:
+    """Median wall time and median CPU time (user + system of the child) [s] of ``repeat`` runs."""
+    walls, cpus = [], []
     for _ in range(repeat):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        times.append(time.perf_counter() - t0)
+        walls.append(time.perf_counter() - t0)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append((after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime))
         if proc.returncode != 0:
             raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()}")
-    return statistics.median(times)
+    return statistics.median(walls), statistics.median(cpus)
 
 
 def main() -> None:
@@ -49,14 +55,16 @@ def main() -> None:
     env = {**os.environ, "PYTHONPATH": str(root), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     demo = str(root / "demos" / "screw.h5")
     py = sys.executable
-    figures = {
-        "python_s": _median_wall([py, "-c", "pass"], env=env, cwd=root, repeat=args.repeat),
-        "help_s": _median_wall([py, "-c", CONSOLE, "--help"], env=env, cwd=root, repeat=args.repeat),
-        "info_s": _median_wall([py, "-c", CONSOLE, "info", demo], env=env, cwd=root, repeat=args.repeat),
+    cases = {
+        "python": [py, "-c", "pass"],
+        "help": [py, "-c", CONSOLE, "--help"],
+        "info": [py, "-c", CONSOLE, "info", demo],
     }
-    has_table = (root / "pbd" / "cli.py").read_text(encoding="utf-8").count("def _modules(") > 0
-    if has_table:
-        figures["eager_help_s"] = _median_wall([py, "-c", EAGER, "--help"], env=env, cwd=root, repeat=args.repeat)
+    if "def _modules(" in (root / "pbd" / "cli.py").read_text(encoding="utf-8"):  # the lazy table exists
+        cases["eager_help"] = [py, "-c", EAGER, "--help"]
+    figures: dict[str, float] = {}
+    for name, cmd in cases.items():
+        figures[f"{name}_s"], figures[f"{name}_cpu_s"] = _median_times(cmd, env=env, cwd=root, repeat=args.repeat)
     figures["help_minus_python_s"] = figures["help_s"] - figures["python_s"]
     figures["info_minus_python_s"] = figures["info_s"] - figures["python_s"]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
