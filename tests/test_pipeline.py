@@ -31,7 +31,19 @@ def short_run(short_demo, tmp_path_factory):
     return out
 
 
-def _assert_done_means(summary: dict) -> None:
+def _assert_force_figures_consistent(summary: dict) -> None:
+    """The three pairs obey the triangle inequality (relative to target / command magnitudes that
+    differ by at most the command's gap), and the worst contact is named by finger."""
+    tgt, cmd, ctl = (summary[k] for k in ("force_rms_rel_target", "force_rms_rel_cmd_target", "force_rms_rel_steady"))
+    assert tgt <= cmd + ctl * (1 + cmd) + 1e-9
+    assert summary["force_worst_contact"] in ("index", "middle", "ring", "thumb", "finger0", "finger1", "finger2")
+
+
+def _assert_done_means(summary: dict, *, target: bool = True) -> None:
+    """Issue 6's thresholds; with ``target`` also the headline measured-vs-target one (issue 11)."""
+    _assert_force_figures_consistent(summary)
+    if target:
+        assert summary["force_rms_rel_target"] <= THRESHOLDS["force_rms_rel_target"]
     assert summary["force_rms_rel_steady"] <= THRESHOLDS["force_rms_rel_steady"]
     assert summary["cfi_rel_error_max"] <= THRESHOLDS["cfi_rel_error_max"]
     assert summary["roundtrip_agreement"] >= THRESHOLDS["roundtrip_agreement"]
@@ -93,8 +105,16 @@ def test_run_refuses_to_overwrite(short_run, short_demo):
 
 @pytest.mark.slow
 def test_embedded_screw_demo_on_allegro(tmp_path):
+    """Measured (this machine): measured vs target 10.6 % with the default BLAS threads, 4.7 % with
+    one (the targets' contact selection differs); both on the ring finger, whose command sags below
+    its target under torque limits (commanded vs target = the same figure, measured vs commanded
+    < 1 %). The gap is in the targets, not the controller: it FAILs the 2 % headline, truthfully."""
     summary = run_pipeline(None, robot="allegro_right", out_dir=tmp_path, progress=False)
-    _assert_done_means(summary)
+    _assert_done_means(summary, target=False)
+    assert summary["force_worst_contact"] == "ring"
+    assert summary["force_rms_rel_target"] > THRESHOLDS["force_rms_rel_target"]
+    assert summary["force_rms_rel_cmd_target"] == pytest.approx(summary["force_rms_rel_target"], abs=0.01)
+    assert summary["checks"]["force_rms_rel_target"] is False and summary["passed"] is False
 
 
 @pytest.mark.slow

@@ -70,7 +70,7 @@ class ContactSettings:
     solver: str = "Newton"
     iterations: int = 100
     tolerance: float = 1e-10
-    noslip_iterations: int = 0
+    noslip_iterations: int = 10
     tip_condim: int = 4
     friction: tuple[float, float, float] = (0.8, 0.005, 0.0001)
     hand_friction: tuple[float, float, float] = (0.8, 0.005, 0.0001)
