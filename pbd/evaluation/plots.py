@@ -190,19 +190,30 @@ def plot_segmentation_strips(
     *,
     overwrite: bool = False,
     agreement: float | None = None,
+    names: dict[int, str] | None = None,
 ) -> Path:
-    """Demo labels (top) and the execution's re-segmentation (bottom) on the demo's time axis."""
+    """Demo labels (top) and the execution's re-segmentation (bottom) on the demo's time axis.
+
+    ``names``: legend text per primitive id (default ``"primitive <id>"``).
+    """
     fig, axes = plt.subplots(2, 1, figsize=(10, 2.2), sharex=True)
     k = int(max(np.max(demo_labels, initial=0), np.max(exec_labels, initial=0))) + 1
     _strip(axes[0], np.asarray(demo_time), np.asarray(demo_labels), k, "demo")
     _strip(axes[1], np.asarray(exec_demo_time), np.asarray(exec_labels), k, "execution")
     axes[1].set_xlabel("demo time [s]", fontsize=9)
     cmap = plt.get_cmap("tab10")
-    handles = [Patch(color=cmap(i % 10), label=f"primitive {i}") for i in range(k)]
+    names = names or {}
+    import textwrap
+
+    def label(i: int) -> str:
+        text = names.get(i, f"primitive {i}").replace("+", " + ")
+        return "\n".join(textwrap.wrap(text, width=22, subsequent_indent="   ")) or text
+
+    handles = [Patch(color=cmap(i % 10), label=label(i)) for i in range(k)]
     title = "Segmentation: demo vs execution (re-segmented with the demo's model)"
     if agreement is not None:
         title += f" — frame agreement {100 * agreement:.1f} %"
     axes[0].set_title(title, fontsize=9)
-    fig.tight_layout(rect=(0.0, 0.0, 0.86, 1.0))
+    fig.tight_layout(rect=(0.0, 0.0, 0.8, 1.0))
     fig.legend(handles=handles, loc="center right", fontsize=8, frameon=False)
     return _save(fig, path, overwrite)

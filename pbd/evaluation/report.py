@@ -172,6 +172,13 @@ def evaluate(
     demo_strip = None
     if demo_log is not None:
         demo_strip = {"time": demo_log.time.tolist(), "labels": sequence.frame_labels(demo_log.time).tolist()}
+    names = {}
+    try:
+        from pbd.segmentation.plot import primitive_names
+
+        names = primitive_names(sequence)
+    except Exception:  # a sequence without primitives' kinds: the strips say "primitive <id>"
+        names = {}
     return {
         "schema": REPORT_SCHEMA,
         "inputs": dict(inputs or {}),
@@ -190,6 +197,7 @@ def evaluate(
             "schedule": meta.get("schedule"),
         },
         "_demo_strip": demo_strip,
+        "_primitive_names": names,
     }
 
 
@@ -430,6 +438,7 @@ def write_report(
     written: dict[str, Path] = {}
     names: dict[str, str] = dict(extra_figures or {})
     demo_strip = report.pop("_demo_strip", None)
+    primitive_names = report.pop("_primitive_names", None) or {}
     if figures:
         if exec_log is not None:
             written["force_tracking"] = plots.plot_force_tracking(
@@ -451,6 +460,7 @@ def write_report(
                 out / "segmentation.png",
                 overwrite=overwrite,
                 agreement=rt["agreement"],
+                names=primitive_names,
             )
             names["segmentation"] = "segmentation.png"
     report["figures"] = sorted(names.values())
