@@ -540,4 +540,8 @@ def test_integral_force_feedback_removes_the_joint_friction_error_in_mujoco(hand
         assert steady[0.0] > 0.02  # measured 3.6 %: the friction error
         assert steady[100.0] < 0.2 * steady[0.0]  # measured 0.42 %
     else:
-        assert steady[0.0] < 0.005  # measured 0.13 %: without joint friction there is little to remove
+        # without joint friction there is little to remove. Measured: 0.13 % (noslip off) and 2.5 % with
+        # the scene's default noslip post-pass (10 iterations), which splits a welded grasp's tangential
+        # (internal) forces its own way (normal part 0.39 %); the integral term removes it (0.09 %).
+        assert steady[0.0] < 0.03
+        assert steady[100.0] < 0.002
