@@ -76,15 +76,18 @@ def screw_demo_rrd(screw_demo, screw_primitives, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def screw_run(screw_demo, tmp_path_factory):
-    """`pbd run --rrd` on the first 11.5 s of the screw demo (noncontact, approach, clockwise, release)."""
+    """`pbd run --rrd` on the first 8.2 s of the screw demo (noncontact, approach, clockwise, release).
+
+    The default contact selection (~40 s here) is skipped: what is tested is the recording.
+    """
     from pbd.pipeline import run_pipeline
 
     d = screw_demo
-    n = 382
+    n = 272
     short = DemoLog(d.time[:n], d.readings[:n], d.layout, d.labels[:n], dict(d.meta))
     tmp = tmp_path_factory.mktemp("screw_run")
     logs.save(short, tmp / "demo.h5")
-    s = run_pipeline(tmp / "demo.h5", out_dir=tmp / "out", progress=False, rrd=True)
+    s = run_pipeline(tmp / "demo.h5", out_dir=tmp / "out", progress=False, rrd=True, targets_params={"select": False})
     out = tmp / "out"
     return (
         s,
@@ -262,7 +265,7 @@ def test_pbd_run_rrd_writes_the_execution_recording(screw_run) -> None:
         "/labels/phase",
         "/features/cfi",
     } <= rec.entities
-    assert ex.n_frames == 382
+    assert ex.n_frames == 272
 
 
 def _frame_state(ex, scene, t: float):

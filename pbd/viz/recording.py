@@ -107,7 +107,7 @@ def write_recording(
         rec = rr.RecordingStream(APPLICATION_ID)
         try:
             rec.save(str(tmp))
-            for root in ("world", "sensors"):  # MuJoCo's and the layouts' convention
+            for root in ("world", "sensors") if kind == "execution" else ("sensors",):  # MuJoCo's, the layouts'
                 rec.log(root, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             rec.log("meta", rr.TextDocument(_meta_text(log, kind, source), media_type="text/markdown"), static=True)
             frames = decimated_frames(log.time, max_rate)
