@@ -24,8 +24,8 @@ from pbd.primitives import PrimitiveSequence
 from pbd.resources import demos_dir
 from pbd.sensing import SensorLayout
 from pbd.viz import read_recording, write_recording
-from pbd.viz.execution import ARROW_SCALE
 from pbd.viz.features import CFI_NAMES
+from pbd.viz.force_arrows import ARROW_SCALE
 from pbd.viz.force_style import RADIUS_FRACTIONS, RAMP
 from pbd.viz.timeline import decimated_frames
 
@@ -156,6 +156,21 @@ def test_demo_sensor_points_positions_and_sizes(screw_demo, screw_demo_rrd) -> N
     zero = np.flatnonzero(f == 0)
     if zero.size:
         np.testing.assert_array_equal(rgb[zero[0]], RAMP[0, 1:])
+
+
+def test_demo_force_arrows_are_the_normal_forces(screw_demo, screw_demo_rrd) -> None:
+    _, rec = screw_demo_rrd
+    lay = screw_demo.layout
+    _t, vec = rec.array("/sensors/forces", "Arrows3D:vectors")
+    _, org = rec.array("/sensors/forces", "Arrows3D:origins")
+    assert vec.shape == (screw_demo.n_frames, 60, 3)
+    i = int(np.argmax(screw_demo.readings.max(1)))
+    # f_j = -F_j n_j (Matsuo 2009, normal-force sensors): into the object, head at the pad
+    f = -screw_demo.readings[i][:, None] * lay.normals
+    np.testing.assert_allclose(vec[i], f * ARROW_SCALE, **F32)
+    np.testing.assert_allclose(org[i] + vec[i], lay.positions, **F32)
+    pressed = screw_demo.readings[i] > 0  # (sensor offset noise reads slightly negative: outward)
+    assert pressed.sum() >= 3 and np.all(np.einsum("ij,ij->i", vec[i], lay.normals)[pressed] < 0)
 
 
 def test_demo_cfi_series_matches_an_svd(screw_demo, screw_demo_rrd) -> None:
@@ -335,7 +350,8 @@ def test_execution_pads_and_force_arrows(screw_run) -> None:
     ct = ex.channel_times("force_meas")
     step = int(np.searchsorted(ct, ta[k] + 1e-9, side="right") - 1)
     np.testing.assert_allclose(vec[k], ex.channels["force_meas"][step] * ARROW_SCALE, **F32)
-    np.testing.assert_allclose(org[k], ex.channels["contact_points"][step], **F32)
+    # the arrow's head at the contact point: it pushes onto the surface
+    np.testing.assert_allclose(org[k] + vec[k], ex.channels["contact_points"][step], **F32)
     assert np.linalg.norm(vec[k], axis=1).max() > 1.0 * ARROW_SCALE  # a real grasp: > 1 N on some tip
     _, tgt = rec.array("/world/forces/target", "Arrows3D:vectors")
     np.testing.assert_allclose(tgt[k], ex.channels["force_target"][step] * ARROW_SCALE, **F32)

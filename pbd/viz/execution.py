@@ -12,9 +12,10 @@ Entities (world frame, decimated frames unless said otherwise)
     The replica's pads at their world positions, coloured/sized by the pad readings (instrumented
     objects only; a glove's readings are on ``sensors``).
 ``world/forces/{commanded,measured,target}``
-    ``Arrows3D``, one per fingertip, from the contact point (channel ``contact_points``) along
-    the force on the object times :data:`ARROW_SCALE` [m/N] (channels ``force_cmd``,
-    ``force_meas``, ``force_target``; the control step at or before each frame).
+    ``Arrows3D``, one per fingertip: the force on the object (channels ``force_cmd``,
+    ``force_meas``, ``force_target``) times :data:`~pbd.viz.force_arrows.ARROW_SCALE` [m/N],
+    its head at the contact point (channel ``contact_points``); the control step at or before
+    each frame.
 ``robot/tau``, ``robot/q``
     Joint torques [N m] and angles [rad], every control step, one series per joint.
 ``robot/force/{commanded,measured,target}``
@@ -32,6 +33,7 @@ from numpy.typing import NDArray
 
 from pbd.errors import LogFormatError
 from pbd.logs import DemoLog
+from pbd.viz.force_arrows import ARROW_SCALE, log_force_arrows
 from pbd.viz.force_style import full_scale
 from pbd.viz.scene_geometry import body_poses, log_body_poses, log_static_geometry
 from pbd.viz.sensors import log_sensor_points
@@ -39,9 +41,6 @@ from pbd.viz.states import log_state_changes
 from pbd.viz.timeline import decimated_frames, time_column
 
 __all__ = ["ARROW_SCALE", "FORCE_CHANNELS", "is_execution_log", "log_execution"]
-
-ARROW_SCALE = 0.005
-"""Length of a force arrow per newton [m/N] (10 N draws 5 cm)."""
 
 FORCE_CHANNELS = {"commanded": "force_cmd", "measured": "force_meas", "target": "force_target"}
 """Arrow/series name -> execution-log channel."""
@@ -119,15 +118,7 @@ def log_execution(
             if channel not in ch:
                 continue
             f = np.asarray(ch[channel], dtype=np.float64)
-            entity = f"world/forces/{name}"
-            rec.log(entity, rr.Arrows3D.from_fields(labels=tips, colors=[_FORCE_COLORS[name]] * m), static=True)
-            rec.send_columns(
-                entity,
-                indexes=[time_column(rr, t)],
-                columns=rr.Arrows3D.columns(
-                    origins=origins.reshape(-1, 3), vectors=(f[k] * ARROW_SCALE).reshape(-1, 3)
-                ).partition(np.full(t.size, m)),
-            )
+            log_force_arrows(rec, rr, f"world/forces/{name}", t, origins, f[k], labels=tips, color=_FORCE_COLORS[name])
             _series(rec, rr, f"robot/force/{name}", log.channel_times(channel), np.linalg.norm(f, axis=-1), tips)
         done["arrows"] = m
     for name, unit_name in (("tau", "tau"), ("q", "q")):

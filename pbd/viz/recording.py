@@ -1,7 +1,8 @@
 """One log (demo or execution) -> one rerun recording (.rrd): the library call behind ``pbd view``.
 
 What is logged where is listed in ``docs/viz.md``; in short, for every log: ``sensors`` (the
-layout's points coloured and sized by reading), ``features/cfi`` and ``features/regions`` (time
+layout's points coloured and sized by reading), ``sensors/forces`` (their force vectors as
+arrows), ``features/cfi`` and ``features/regions`` (time
 series), ``labels/ground_truth`` and, with a primitive sequence, ``labels/primitives``; for an
 execution log in addition the posed MuJoCo scene (``world/bodies``), the pads on the replica
 (``world/pads``), force arrows (``world/forces``), robot series (``robot/...``) and the active
@@ -22,8 +23,9 @@ from pbd.logs import DemoLog
 from pbd.primitives import PrimitiveSequence
 from pbd.viz._rerun import import_rerun
 from pbd.viz.blueprint import make_blueprint
-from pbd.viz.execution import ARROW_SCALE, is_execution_log, log_execution
+from pbd.viz.execution import is_execution_log, log_execution
 from pbd.viz.features import log_features
+from pbd.viz.force_arrows import ARROW_SCALE, log_force_arrows
 from pbd.viz.force_style import full_scale
 from pbd.viz.labels import log_labels, primitive_names
 from pbd.viz.sensors import log_sensor_points
@@ -67,7 +69,7 @@ def _meta_text(log: DemoLog, kind: str, source: str | None) -> str:
     ]
     if kind == "execution":
         lines.append(f"- robot: {m.get('robot')}, fixture: {m.get('fixture', '-')}")
-        lines.append(f"- force arrows: {ARROW_SCALE * 1000:g} mm per N")
+    lines.append(f"- force arrows: {ARROW_SCALE * 1000:g} mm per N, head at the contact point")
     return "\n".join(lines) + "\n"
 
 
@@ -115,6 +117,9 @@ def write_recording(
             logged["sensors"] = {"frames": int(frames.size), "sensors": log.n_sensors}
             logged["sensors"].update(
                 log_sensor_points(rec, rr, "sensors", log.layout, log.time[frames], log.readings[frames], scale=scale)
+            )
+            logged["sensors"]["forces"] = log_force_arrows(
+                rec, rr, "sensors/forces", log.time[frames], log.layout.positions, log.forces()[frames]
             )
             logged["features"] = log_features(rec, rr, log)
             logged["labels"] = log_labels(rec, rr, log, primitives if kind == "demo" else None)
