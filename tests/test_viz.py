@@ -384,6 +384,7 @@ def test_mug_execution_recording(mug_run) -> None:
     np.testing.assert_allclose(np.asarray(rec.static_value("/sensors", "Points3D:positions")), lay.positions, **F32)
     assert "/features/cfi" not in rec.entities  # a glove: region means only
     assert "/world/pads" not in rec.entities  # the glove's sensors are on the hand
+    assert "/sensors/forces" not in rec.entities
     assert len(rec.static_value("/features/regions", "SeriesLines:names")) == 15
     # 500 Hz pad frames under the 30 Hz cap: every 17th frame (and the last)
     _t, radii = rec.array("/sensors", "Points3D:radii")
@@ -422,6 +423,35 @@ def test_cli_view_default_path_force_and_errors(tmp_path, capsys, monkeypatch, s
     if sys.platform.startswith("linux"):
         assert main(["view", str(log), "--rrd", str(tmp_path / "z.rrd"), "--spawn"]) == 2
         assert "display" in capsys.readouterr().err
+
+
+def test_cli_spawn_opens_the_viewer_on_the_file(tmp_path, monkeypatch, capsys) -> None:
+    import subprocess
+
+    calls = []
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(subprocess, "Popen", lambda cmd, **kw: calls.append(cmd))
+    out = tmp_path / "w.rrd"
+    assert main(["view", str(demos_dir() / "writing.h5"), "--rrd", str(out), "--spawn"]) == 0
+    assert out.is_file() and len(calls) == 1 and calls[0][-1] == str(out) and "rerun" in " ".join(calls[0])
+    assert "viewer:" in capsys.readouterr().out
+
+
+def test_cli_hostile_execution_logs(tmp_path, capsys, screw_run) -> None:
+    _, ex, _, _ = screw_run
+    bad = DemoLog(ex.time, ex.readings, ex.layout, None, {**ex.meta, "robot": "no_such_robot"}, ex.channels,
+                  ex.channel_time)  # fmt: skip
+    logs.save(bad, tmp_path / "bad_robot.h5")
+    assert main(["view", str(tmp_path / "bad_robot.h5"), "--rrd", str(tmp_path / "a.rrd")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pbd: error:") and "no_such_robot" in err and len(err.strip().splitlines()) == 1
+    ch = dict(ex.channels)
+    ch["mj_qpos"] = ch["mj_qpos"][:, :5]
+    logs.save(DemoLog(ex.time, ex.readings, ex.layout, None, ex.meta, ch, ex.channel_time), tmp_path / "bad_q.h5")
+    assert main(["view", str(tmp_path / "bad_q.h5"), "--rrd", str(tmp_path / "b.rrd")]) == 2
+    assert "mj_qpos has 5 values per frame" in capsys.readouterr().err
+    assert not (tmp_path / "a.rrd").exists() and not (tmp_path / "b.rrd").exists()  # no half-written file
+    assert not list(tmp_path.glob(".*.tmp"))
 
 
 def test_missing_rerun_names_the_extra(monkeypatch, capsys, tmp_path) -> None:

@@ -101,6 +101,8 @@ def write_recording(
     source : str, optional
         Where the log came from (shown in the recording's ``meta`` document).
     """
+    from pbd.robot.mug import is_glove_layout
+
     rr = import_rerun()
     start = time.perf_counter()
     kind = "execution" if is_execution_log(log) else "demo"
@@ -118,9 +120,10 @@ def write_recording(
             logged["sensors"].update(
                 log_sensor_points(rec, rr, "sensors", log.layout, log.time[frames], log.readings[frames], scale=scale)
             )
-            logged["sensors"]["forces"] = log_force_arrows(
-                rec, rr, "sensors/forces", log.time[frames], log.layout.positions, log.forces()[frames]
-            )
+            if not is_glove_layout(log.layout):  # a glove's map is flat: its arrows would all point along -z
+                logged["sensors"]["forces"] = log_force_arrows(
+                    rec, rr, "sensors/forces", log.time[frames], log.layout.positions, log.forces()[frames]
+                )
             logged["features"] = log_features(rec, rr, log)
             logged["labels"] = log_labels(rec, rr, log, primitives if kind == "demo" else None)
             if kind == "execution":
