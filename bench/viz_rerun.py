@@ -1,9 +1,9 @@
 """Benchmark (not a test): converting logs to rerun recordings (`pbd view`), seconds and sizes.
 
 Logs (made fresh, not the embedded demos): a 1-minute synthetic screw demo (prism, 33 Hz x 60),
-a glove-training demo (500 Hz x 360, 52 s), and the 1-minute screw demo's execution on Allegro
-(`run_pipeline`, ~1 kHz robot channels; made once, not timed). Each conversion is timed ``--repeats``
-times (:func:`pbd.viz.write_recording`, the log already loaded) and the median printed::
+a glove-training demo (500 Hz x 360, 52 s), the same repeated to 10 minutes, and the 1-minute
+screw demo's execution on Allegro (`run_pipeline`, ~1 kHz robot channels; made once, not timed).
+Each conversion is timed ``--repeats`` times (:func:`pbd.viz.write_recording`, the log already loaded) and the median printed::
 
     demo_screw_60s_s=<..> glove_52s_s=<..> exec_screw_60s_s=<..> (+ frames, MB of .h5 and .rrd)
 
@@ -17,6 +17,8 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 
 def _time(log, path: Path, repeats: int, primitives=None) -> float:
@@ -51,7 +53,24 @@ def main() -> int:
         logs.save(screw, tmp / "screw60.h5", overwrite=True)
         glove = TASKS["glove-training"](seed=args.seed)
         logs.save(glove, tmp / "glove.h5", overwrite=True)
-        for name, log, h5 in (("demo_screw_60s", screw, "screw60.h5"), ("glove_52s", glove, "glove.h5")):
+        # 10 minutes of glove at 500 Hz: the training runs repeated end to end (scaling to long logs)
+        from pbd.logs import DemoLog
+
+        reps = int(np.ceil(600.0 / (glove.duration + 1.0 / 500.0)))
+        T = glove.n_frames
+        long_glove = DemoLog(
+            np.arange(T * reps) / 500.0,
+            np.tile(glove.readings, (reps, 1)),
+            glove.layout,
+            np.tile(glove.labels, reps) if glove.labels is not None else None,
+            {**glove.meta, "rate": 500.0},
+        )
+        logs.save(long_glove, tmp / "glove10min.h5", overwrite=True)
+        for name, log, h5 in (
+            ("demo_screw_60s", screw, "screw60.h5"),
+            ("glove_52s", glove, "glove.h5"),
+            ("glove_10min", long_glove, "glove10min.h5"),
+        ):
             rrd = tmp / f"{name}.rrd"
             sec = _time(log, rrd, args.repeats)
             figures[f"{name}_s"] = f"{sec:.3f}"

@@ -4,14 +4,12 @@
   :func:`pbd.features.contact_force_index` of the layout's force vectors, every frame. Not for a
   glove layout (its sensors lie on a flat map of the hand, the CFI has no meaning there).
 * ``features/regions``: the mean reading of each region (Faria eq. 5.3, reading units), every
-  frame, for layouts with regions.
+  frame (:func:`pbd.features.tactile.region_means`), for layouts with regions.
 """
 
 from __future__ import annotations
 
 from typing import Any
-
-import numpy as np
 
 from pbd.logs import DemoLog
 from pbd.viz.timeline import time_column
@@ -31,6 +29,7 @@ def _is_glove(log: DemoLog) -> bool:
 def log_features(rec: Any, rr: Any, log: DemoLog, prefix: str = "features") -> dict[str, Any]:
     """Log the CFI and region-mean series of ``log`` under ``prefix``; return what was logged."""
     from pbd.features import contact_force_index
+    from pbd.features.tactile import region_means
 
     done: dict[str, Any] = {}
     lay = log.layout
@@ -40,10 +39,10 @@ def log_features(rec: Any, rr: Any, log: DemoLog, prefix: str = "features") -> d
         rec.log(f"{prefix}/cfi", rr.SeriesLines(names=list(CFI_NAMES)), static=True)
         rec.send_columns(f"{prefix}/cfi", indexes=[tcol], columns=rr.Scalars.columns(scalars=cfi))
         done["cfi"] = cfi.shape
-    groups = lay.region_indices()
-    if groups:
-        means = np.stack([log.readings[:, ix].mean(axis=1) for ix in groups.values()], axis=1)
-        rec.log(f"{prefix}/regions", rr.SeriesLines(names=list(groups)), static=True)
+    names = list(lay.region_names)
+    if names:
+        means = region_means(log.readings, lay, names)
+        rec.log(f"{prefix}/regions", rr.SeriesLines(names=names), static=True)
         rec.send_columns(f"{prefix}/regions", indexes=[tcol], columns=rr.Scalars.columns(scalars=means))
-        done["regions"] = list(groups)
+        done["regions"] = names
     return done

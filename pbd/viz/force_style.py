@@ -55,11 +55,19 @@ def _unit(readings: NDArray[np.float64], scale: float) -> NDArray[np.float64]:
     return np.clip(np.asarray(readings, dtype=np.float64) / scale, 0.0, 1.0)
 
 
+_LUT_SIZE = 1024
+_LUT = np.rint(
+    np.stack([np.interp(np.linspace(0.0, 1.0, _LUT_SIZE), RAMP[:, 0], RAMP[:, k]) for k in (1, 2, 3)], axis=-1)
+).astype(np.uint8)
+
+
 def reading_colors(readings: NDArray[np.float64], scale: float) -> NDArray[np.uint8]:
-    """RGB colours (..., 3) uint8 of readings (...) on :data:`RAMP` for full scale ``scale``."""
-    u = _unit(readings, scale)
-    rgb = np.stack([np.interp(u, RAMP[:, 0], RAMP[:, k]) for k in (1, 2, 3)], axis=-1)
-    return np.rint(rgb).astype(np.uint8)
+    """RGB colours (..., 3) uint8 of readings (...) on :data:`RAMP` for full scale ``scale``.
+
+    Looked up in a 1024-entry table of the ramp (u rounded to 1/1023; the ends exact).
+    """
+    idx = np.rint(_unit(readings, scale) * (_LUT_SIZE - 1)).astype(np.intp)
+    return _LUT[idx]
 
 
 def reading_radii(readings: NDArray[np.float64], scale: float, spacing: float) -> NDArray[np.float32]:
