@@ -3,7 +3,8 @@
 Logs (made fresh, not the embedded demos): a 1-minute synthetic screw demo (prism, 33 Hz x 60),
 a glove-training demo (500 Hz x 360, 52 s), the same repeated to 10 minutes, and the 1-minute
 screw demo's execution on Allegro (`run_pipeline`, ~1 kHz robot channels; made once, not timed).
-Each conversion is timed ``--repeats`` times (:func:`pbd.viz.write_recording`, the log already loaded) and the median printed::
+Each conversion is timed ``--repeats`` times (:func:`pbd.viz.write_recording`, the log already
+loaded) and the median printed::
 
     demo_screw_60s_s=<..> glove_52s_s=<..> exec_screw_60s_s=<..> (+ frames, MB of .h5 and .rrd)
 

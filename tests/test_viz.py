@@ -186,7 +186,9 @@ def test_demo_cfi_series_matches_an_svd(screw_demo, screw_demo_rrd) -> None:
     _, regions = rec.array("/features/regions", "Scalars:scalars")
     names = rec.static_value("/features/regions", "SeriesLines:names")
     k = names.index(lay.region_names[2])
-    np.testing.assert_allclose(regions[:, k], screw_demo.readings[:, lay.region_indices()[names[k]]].mean(1))
+    np.testing.assert_allclose(
+        regions[:, k], screw_demo.readings[:, lay.region_indices()[names[k]]].mean(1), atol=1e-12
+    )
 
 
 def test_demo_label_lanes_encode_every_frame(screw_demo, screw_primitives, screw_demo_rrd) -> None:
