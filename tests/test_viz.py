@@ -23,7 +23,7 @@ from pbd.logs import DemoLog
 from pbd.primitives import PrimitiveSequence
 from pbd.resources import demos_dir
 from pbd.sensing import SensorLayout
-from pbd.viz import read_recording, write_recording
+from pbd.viz import blueprint_views, read_recording, write_recording
 from pbd.viz.features import CFI_NAMES
 from pbd.viz.force_arrows import ARROW_SCALE
 from pbd.viz.force_style import RADIUS_FRACTIONS, RAMP
@@ -128,6 +128,12 @@ def test_demo_recording_has_the_expected_entities(screw_demo_rrd) -> None:
         rec.entities
     )
     assert not any(e.startswith("/world") or e.startswith("/robot") for e in rec.entities)
+    assert blueprint_views(summary.path) == {
+        "sensors": "3D",
+        "features/cfi": "TimeSeries",
+        "features/regions": "TimeSeries",
+        "labels": "StateTimeline",
+    }
 
 
 def test_demo_sensor_points_positions_and_sizes(screw_demo, screw_demo_rrd) -> None:
@@ -283,6 +289,9 @@ def test_pbd_run_rrd_writes_the_execution_recording(screw_run) -> None:
         "/features/cfi",
     } <= rec.entities
     assert ex.n_frames == 272
+    views = blueprint_views(s["paths"]["rrd"])
+    assert views["world"] == "3D" and views["robot/force"] == views["robot/tau"] == "TimeSeries"
+    assert len(views) == 7  # + sensors, features/cfi, features/regions, labels
 
 
 def _frame_state(ex, scene, t: float):

@@ -6,7 +6,14 @@ Importing this package does not import rerun; the functions do, and raise
 :class:`pbd.errors.OptionalDependencyError` naming the extra when it is missing.
 """
 
-from pbd.viz.readback import RecordingContents, read_recording
+from pbd.viz.readback import RecordingContents, blueprint_views, read_recording
 from pbd.viz.recording import APPLICATION_ID, RecordingSummary, write_recording
 
-__all__ = ["APPLICATION_ID", "RecordingContents", "RecordingSummary", "read_recording", "write_recording"]
+__all__ = [
+    "APPLICATION_ID",
+    "RecordingContents",
+    "RecordingSummary",
+    "blueprint_views",
+    "read_recording",
+    "write_recording",
+]

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from pbd.errors import LogFormatError
 from pbd.viz._rerun import import_rerun
 
-__all__ = ["RecordingContents", "read_recording"]
+__all__ = ["RecordingContents", "blueprint_views", "read_recording"]
 
 _CONTROL = "rerun.controls.RowId"
 
@@ -114,3 +114,23 @@ def read_recording(path: str | os.PathLike[str]) -> RecordingContents:
         order = np.argsort(t_all, kind="stable")
         out.temporal[key] = (t_all[order] * 1e-9, [rows[i] for i in order])
     return out
+
+
+def blueprint_views(path: str | os.PathLike[str]) -> dict[str, str]:
+    """The views of the recording's blueprint: space origin -> view class ("3D", "TimeSeries", ...)."""
+    import_rerun()
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(Path(path))
+    views: dict[str, str] = {}
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store):
+            parts = chunk.entity_path.strip("/").split("/")
+            if len(parts) != 2 or parts[0] != "view":
+                continue
+            batch = chunk.to_record_batch()
+            names = batch.schema.names
+            if "ViewBlueprint:space_origin" in names and "ViewBlueprint:class_identifier" in names:
+                origin = batch.column("ViewBlueprint:space_origin").to_pylist()[-1][0]
+                views[origin] = batch.column("ViewBlueprint:class_identifier").to_pylist()[-1][0]
+    return views
