@@ -105,10 +105,10 @@ def test_run_refuses_to_overwrite(short_run, short_demo):
 
 @pytest.mark.slow
 def test_embedded_screw_demo_on_allegro(tmp_path):
-    """Measured (this machine): measured vs target 10.6 % with the default BLAS threads, 4.7 % with
-    one (the targets' contact selection differs); both on the ring finger, whose command sags below
-    its target under torque limits (commanded vs target = the same figure, measured vs commanded
-    < 1 %). The gap is in the targets, not the controller: it FAILs the 2 % headline, truthfully."""
+    """Measured (this machine, noslip 10): measured vs target 12.1 % with the default BLAS threads,
+    4.2 % with one (the targets' contact selection differs); both on the ring finger, whose command
+    sags below its target under torque limits (commanded vs target = the same figure, measured vs
+    commanded 0.33 %). The gap is in the targets, not the controller: it FAILs the 2 % headline."""
     summary = run_pipeline(None, robot="allegro_right", out_dir=tmp_path, progress=False)
     _assert_done_means(summary, target=False)
     assert summary["force_worst_contact"] == "ring"
