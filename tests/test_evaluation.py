@@ -483,3 +483,49 @@ def test_object_creep_ignores_noise_and_a_settling_wobble():
     cr = object_creep(log, settle_window=0.25)
     # 550 samples of 0.2 mm noise over 0.55 s: slope standard error ~ 0.2 mm / (0.55 s sqrt(550/12)) ~ 0.05 mm/s
     assert cr["speed_m_s"] < 2.5e-4
+
+
+# ------------------------------------------------------------------------------------------- figures
+@pytest.mark.parametrize("n", [1, 2, 5, 8, 13])
+def test_cfi_figure_is_a_grid_for_any_number_of_primitives(tmp_path, n):
+    """8 primitives made a 3289 x 374 px strip: the grid keeps at most 4 panels per row."""
+    import matplotlib.image as mpimg
+
+    from pbd.evaluation import plots
+
+    rng = np.random.default_rng(n)
+    per = {
+        str(i): {k: rng.uniform(0, 5, 6) for k in ("cfi_human", "cfi_target", "cfi_fingertips", "cfi_pads")}
+        for i in range(1, n + 1)
+    }
+    path = plots.plot_cfi_comparison({"per_primitive": per}, tmp_path / "cfi.png")
+    h, w = mpimg.imread(path).shape[:2]
+    rows, cols = plots._grid(n)
+    assert cols <= 4 and rows * cols >= n > (rows - 1) * cols
+    assert w <= 1700 and w / h <= 2.5
+
+
+def test_force_tracking_figure_names_fingers(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from pbd.evaluation import plots
+
+    log = make_exec_log()
+    log.meta["fingers"] = ["thumb", "index"]
+    saved = {}
+    real_save = plots._save
+
+    def keep(fig, path, overwrite):
+        saved["titles"] = [ax.get_title(loc="left") for ax in fig.axes]
+        saved["legend"] = [t.get_text() for t in fig.legends[0].get_texts()]
+        return real_save(fig, path, overwrite)
+
+    plots._save = keep
+    try:
+        plots.plot_force_tracking(log, tmp_path / "ft.png")
+    finally:
+        plots._save = real_save
+        plt.close("all")
+    assert [t.split()[0] for t in saved["titles"]] == ["thumb", "index"]
+    assert "measured vs target 1.0 %" in saved["titles"][0]  # 0.05 N on 5 N
+    assert saved["legend"][:3] == ["target", "commanded", "measured"]
