@@ -30,12 +30,15 @@ def _case(seed: int, n_segments: int, k: int):
     n = int(edges[-1])
     t = np.arange(n) / RATE
     p = 0.25 / RATE
-    segs = [Segment(pid, t[a] - p * (i > 0), t[b - 1] + p) for i, (pid, a, b) in enumerate(zip(ids, edges, edges[1:]))]
+    segs = [
+        Segment(pid, t[a] - p * (i > 0), t[b - 1] + p)
+        for i, (pid, a, b) in enumerate(zip(ids, edges[:-1], edges[1:], strict=True))
+    ]
     prims = [Primitive(0, "noncontact")] + [Primitive(i, "contact", label=f"L{i}") for i in range(1, k)]
     layout = matsuo_prism()
     truth = np.empty(n, dtype=object)
     cut = np.sort(rng.choice(np.arange(1, n), size=min(n - 1, rng.integers(1, 12)), replace=False))
-    for j, (a, b) in enumerate(zip(np.concatenate(([0], cut)), np.concatenate((cut, [n])))):
+    for j, (a, b) in enumerate(zip(np.concatenate(([0], cut)), np.concatenate((cut, [n])), strict=True)):
         truth[a:b] = TRUTH[(j + seed) % len(TRUTH)]
     log = DemoLog(
         time=t,
