@@ -19,8 +19,8 @@ module's register function, as ``pbd.segmentation.commands`` does for ``train-ta
 listed only in :data:`COMMAND_MODULES` still works, but is imported on every call.
 
 Exit status (the epilog of ``pbd --help`` and ``docs/cli.md``): 0 done and passed; 1 done, but
-the evaluation failed its thresholds (``pbd run``, ``pbd evaluate``) or a batch item failed
-(``pbd batch``); 2 user error (bad option, file or value: one ``pbd: error: ...`` line on
+the evaluation failed its thresholds (``pbd run``, ``pbd evaluate``) or a batch item failed or
+failed its thresholds (``pbd batch``); 2 user error (bad option, file or value: one ``pbd: error: ...`` line on
 stderr); 130 interrupted (Ctrl-C).
 """
 
@@ -129,7 +129,8 @@ _DESCRIPTION = (
 _EPILOG = """\
 exit status:
   0    done (and the evaluation, if any, passed its thresholds)
-  1    done, but the evaluation failed its thresholds (run, evaluate) or a batch item failed (batch)
+  1    done, but the evaluation failed its thresholds (run, evaluate), or a batch item failed or failed
+       its thresholds (batch; the first item's reason on one stderr line)
   2    user error: a bad option, file or value; one line 'pbd: error: ...' on stderr
   130  interrupted (Ctrl-C)
 

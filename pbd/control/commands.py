@@ -66,12 +66,8 @@ def _cmd_grasp_forces(args: argparse.Namespace) -> int:
     hand = load_hand(args.robot)
     layout = matsuo_prism()
     mass = args.mass if args.mass is not None else float((layout.object or {}).get("mass", math.nan))
-    if not (math.isfinite(mass) and mass > 0):
-        raise ConfigError(f"--mass must be a positive number of kg, got {mass}")
-    if not (math.isfinite(args.mu) and args.mu > 0):
-        raise ConfigError(f"--mu must be a positive number, got {args.mu}")
-    if args.facets < 3:
-        raise ConfigError(f"--facets must be >= 3, got {args.facets}")
+    if not (math.isfinite(mass) and mass > 0):  # --mass itself is checked by its type: this is the layout's
+        raise ConfigError(f"layout {layout.name!r} gives no positive object mass ({mass:g}); give --mass KG")
     contacts = default_prism_contacts(hand, layout)
     fingers, points, outward, _ = contact_targets(hand, layout, contacts)
     normals = -outward
