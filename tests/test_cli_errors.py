@@ -252,7 +252,7 @@ def test_qa_binary_layout_decimal_comma_folder_output_one_frame(tmp_path, prism_
 
 def test_closed_stdout_pipe_is_not_a_traceback(tmp_path, prism_json, capfd, monkeypatch):
     """QA regression: `pbd info log.h5 | head -1` ended in a BrokenPipeError traceback."""
-    import pbd.logs.commands as commands
+    import pbd.logs.info as info  # the handler imports summarize from here when it runs (lazy CLI)
 
     p = _csv(tmp_path, [_row(0.0), _row(0.03)])
     out = tmp_path / "out.h5"
@@ -261,7 +261,7 @@ def test_closed_stdout_pipe_is_not_a_traceback(tmp_path, prism_json, capfd, monk
     def reader_went_away(log):
         raise BrokenPipeError(32, "Broken pipe")
 
-    monkeypatch.setattr(commands, "summarize", reader_went_away)
+    monkeypatch.setattr(info, "summarize", reader_went_away)
     redirected = []  # main() points stdout at /dev/null so that the exit flush cannot fail again
     monkeypatch.setattr("pbd.cli.os.dup2", lambda fd, fd2: redirected.append(fd2))
     assert main(["info", str(out)]) == 141
