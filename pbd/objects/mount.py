@@ -1,0 +1,73 @@
+"""Where the sensors of a layout are: on the manipulated object, or on the hand (a glove).
+
+:func:`sensor_mount` decides, in order:
+
+1. the layout's ``object`` says so: ``"mount": "hand"`` or ``"object"``;
+2. ``object.kind = "tactile_glove"`` (our glove model's tag) -> hand; an object shape kind
+   (prism, box, cylinder, hull, mesh, ...) -> object;
+3. the region names: every sensor has a region and at least half of the distinct names are hand
+   regions of the vocabulary (:mod:`pbd.sensing.regions`) -> hand, and then every name must be one
+   (:func:`pbd.sensing.regions.check_hand_regions` lists the vocabulary otherwise);
+4. else object.
+
+A hand-mounted layout's held object is ``object.held`` (a name of
+:data:`pbd.objects.mug.HELD_OBJECTS`, default ``"mug"``), or ``--object`` on the command line.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pbd.errors import LayoutError
+from pbd.sensing.regions import canonical_region, check_hand_regions
+
+__all__ = ["MOUNTS", "held_object_name", "is_hand_mounted", "sensor_mount"]
+
+MOUNTS = ("object", "hand")
+_HAND_KINDS = ("tactile_glove", "glove")
+_SHAPE_KINDS = ("hexagonal_prism", "prism", "box", "cylinder", "mug", "hull", "mesh")
+
+
+def sensor_mount(layout: Any) -> str:
+    """``"hand"`` or ``"object"`` (see the module docstring); LayoutError for a bad ``mount`` or region."""
+    obj = getattr(layout, "object", None) or {}
+    name = getattr(layout, "name", "?")
+    mount = obj.get("mount")
+    if mount is not None:
+        if mount not in MOUNTS:
+            raise LayoutError(f"layout {name!r}: object.mount is {mount!r}; valid: {list(MOUNTS)}")
+        if mount == "hand":
+            check_hand_regions(name, layout.regions)
+        return str(mount)
+    kind = obj.get("kind")
+    if kind in _HAND_KINDS:
+        return "hand"
+    if kind in _SHAPE_KINDS:
+        return "object"
+    regions = tuple(layout.regions)
+    if regions and all(r is not None for r in regions):
+        distinct = set(regions)
+        known = sum(canonical_region(r) is not None for r in distinct)
+        if known and known >= 0.5 * len(distinct):
+            check_hand_regions(name, regions)
+            return "hand"
+    return "object"
+
+
+def is_hand_mounted(layout: Any) -> bool:
+    """Are the layout's sensors on the hand (a glove)? Never raises (an unknown region reads as object)."""
+    try:
+        return sensor_mount(layout) == "hand"
+    except LayoutError:
+        return True
+
+
+def held_object_name(layout: Any, override: str | None = None) -> str:
+    """Name of the object a hand-mounted layout held: ``override``, else ``object.held``, else "mug"."""
+    from pbd.objects.mug import HELD_OBJECTS
+
+    obj = getattr(layout, "object", None) or {}
+    held = override or obj.get("held") or "mug"
+    if held not in HELD_OBJECTS:
+        raise LayoutError(f"held object {held!r} is not known; valid: {sorted(HELD_OBJECTS)}")
+    return str(held)
