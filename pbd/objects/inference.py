@@ -170,9 +170,13 @@ def _prism_about(axis: NDArray[np.float64], pos: NDArray[np.float64], nrm: NDArr
         m = n2[labels == c].mean(axis=0)
         m /= np.linalg.norm(m)
         d = p2[labels == c] @ m
-        if np.ptp(d) > 2 * POSITION_TOL or np.max(np.arccos(np.clip(n2[labels == c] @ m, -1, 1))) > ANGLE_TOL:
+        inl = np.abs(d - np.median(d)) < POSITION_TOL  # a few pads off the face: named later, not fitted
+        if inl.sum() < 0.5 * len(d):
             return None
-        lateral = p2[labels == c] @ np.array([-m[1], m[0]])
+        m = n2[labels == c][inl].mean(axis=0)
+        m /= np.linalg.norm(m)
+        d = p2[labels == c][inl] @ m
+        lateral = p2[labels == c][inl] @ np.array([-m[1], m[0]])
         single = single and bool(np.ptp(lateral) < POSITION_TOL)
         means[c], offsets[c] = m, float(np.median(d))
     try:
@@ -229,16 +233,18 @@ def _cylinder_about(axis: NDArray[np.float64], pos: NDArray[np.float64], nrm: ND
     a[0::2, 0] = 1.0
     a[1::2, 1] = 1.0
     a[:, 2] = n2.reshape(-1)
-    sol, *_ = np.linalg.lstsq(a, p2.reshape(-1), rcond=None)
-    c2, r = sol[:2], float(sol[2])
-    if not r > 2 * POSITION_TOL:
-        return None
-    rad = p2 - c2
-    dist = np.linalg.norm(rad, axis=1)
-    if np.max(np.abs(dist - r)) > POSITION_TOL:
-        return None
-    if np.max(np.arccos(np.clip(np.einsum("ij,ij->i", rad / dist[:, None], n2), -1, 1))) > ANGLE_TOL:
-        return None
+    use = np.ones(len(p2), dtype=bool)
+    for _ in range(2):  # fit, then refit without the pads far off the first fit (they are named later)
+        sol, *_ = np.linalg.lstsq(a[np.repeat(use, 2)], p2[use].reshape(-1), rcond=None)
+        c2, r = sol[:2], float(sol[2])
+        if not r > 2 * POSITION_TOL:
+            return None
+        rad = p2 - c2
+        dist = np.linalg.norm(rad, axis=1)
+        ang = np.arccos(np.clip(np.einsum("ij,ij->i", rad / np.maximum(dist, 1e-12)[:, None], n2), -1, 1))
+        use = (np.abs(dist - r) < POSITION_TOL) & (ang < ANGLE_TOL)
+        if use.sum() < max(3, 0.9 * len(p2)):
+            return None
     caps = _cap_heights(loc, cap)
     if caps is None:
         return None
@@ -275,12 +281,21 @@ def pads_off_surface(shape: ObjectShape, positions: NDArray[np.float64], normals
         nl = nrm @ shape.rotation
         tri_n, _ = triangle_normals(v, f)
         a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+        from scipy.optimize import nnls
+
         off = np.ones(len(pos), dtype=bool)
         for s in range(0, len(pos), 64):
             q = _closest_chunk(loc[s : s + 64], a, b, c, b - a, c - a)
             d = np.linalg.norm(q - loc[s : s + 64, None, :], axis=2)
-            agree = (nl[s : s + 64] @ tri_n.T) > math.cos(normal_tol)
-            off[s : s + 64] = ~np.any((d < pos_tol) & agree, axis=1)
+            for i, row in enumerate(d):
+                near = tri_n[row < pos_tol]
+                if len(near) == 0:
+                    continue
+                # on a face, an edge or a vertex: the pad normal must lie in the cone of the normals there
+                w, _ = nnls(near.T, nl[s + i])
+                v = near.T @ w
+                if np.linalg.norm(v) > 1e-9 and np.dot(v / np.linalg.norm(v), nl[s + i]) > math.cos(normal_tol):
+                    off[s + i] = False
         return off
     q, n = shape.closest_point(pos)
     d = np.linalg.norm(pos - q, axis=1)
@@ -332,14 +347,22 @@ def infer_object(layout: Any, *, pad_thickness: float = 0.0, name: str | None = 
         raise LayoutError(f"layout {layout.name!r}: {len(pos)} pads are too few to infer an object (>= 4)")
     r_pad = pad_radius(layout)
     fits: list[ObjectShape] = []
+    partial: list[tuple[ObjectShape, NDArray[np.bool_]]] = []
     for axis in _axis_candidates(nrm):
         prism = _prism_about(axis, pos, nrm, r_pad, name)
         cyl = _cylinder_about(axis, pos, nrm, r_pad, name)
-        if prism is not None and not pads_off_surface(prism[0], pos, nrm).any():
+        off_p = pads_off_surface(prism[0], pos, nrm) if prism is not None else None
+        off_c = pads_off_surface(cyl, pos, nrm) if cyl is not None else None
+        if prism is not None and not off_p.any():
             many = len(getattr(prism[0], "polygon", ())) > MAX_COLUMN_FACES
-            fits.append(cyl if (cyl is not None and many and not pads_off_surface(cyl, pos, nrm).any()) else prism[0])
-        elif cyl is not None and not pads_off_surface(cyl, pos, nrm).any():
+            fits.append(cyl if (cyl is not None and many and not off_c.any()) else prism[0])
+        elif cyl is not None and not off_c.any():
             fits.append(cyl)
+        partial += [(sh[0] if isinstance(sh, tuple) else sh, off) for sh, off in ((prism, off_p), (cyl, off_c)) if sh is not None]
+    if not fits and partial:  # a recognised shape with a few pads off it: name them
+        shape, off = min(partial, key=lambda t: int(t[1].sum()))
+        if off.sum() <= max(1, 0.1 * len(pos)):
+            _raise_off(layout, shape, off, f"the object they otherwise describe ({shape.describe()})")
     boxes = [s for s in fits if isinstance(s, Box)]
     # a box fits about each of its axes (a square section reads as a square prism): the box along its longest side
     best: ObjectShape | None = max(boxes, key=lambda s: s.size[2]) if boxes else (fits[0] if fits else None)

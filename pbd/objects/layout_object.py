@@ -159,8 +159,14 @@ def object_of_layout(layout: Any, *, check: bool = True) -> ObjectShape:
     """
     obj = getattr(layout, "object", None) or {}
     where = f"layout {layout.name!r}"
-    if obj.get("kind") not in OBJECT_KINDS:
+    kind = obj.get("kind")
+    if kind is None:
         return infer_object(layout)
+    if kind not in OBJECT_KINDS:
+        raise LayoutError(
+            f"{where}: object kind {kind!r} is not a solid; valid kinds: {list(OBJECT_KINDS)} "
+            "(or no kind: the object is inferred from the pads)"
+        )
     shape = object_from_dict(obj, layout, where=where)
     pos, nrm = np.asarray(layout.positions), np.asarray(layout.normals)
     if check:
