@@ -6,7 +6,7 @@ wears a virtual glove instead (:mod:`pbd.execution.virtual_glove`). What this mo
 
 * **body** ``object`` (the scene's object body, as for the prism), free joint ``object_free``
   (or a hinge about the mug axis / welded, like the prism's fixtures), frame = the mug's frame of
-  :class:`pbd.targets.tactile.Cylinder`: centre at the origin, axis z. It is placed at the robot
+  :class:`pbd.objects.MugGeometry`: centre at the origin, axis z. It is placed at the robot
   config's ``object_pos`` / ``object_rpy``, where the tactile targets put their contact points.
 * **collision**: one cylinder ``object_mug`` (r, h: exact sphere-cylinder contacts with the
   fingertips), and the handle, a "C" of three capsules in the plane of the axis and the handle
@@ -29,7 +29,6 @@ postures never reach the pads, and `Scene.unwanted_contacts` would not see such 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -37,6 +36,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pbd.errors import SceneError
+from pbd.objects.cylinder import cylinder_inertia
+from pbd.objects.mount import is_hand_mounted
+from pbd.objects.mug import MUG, CfiFrame, MugGeometry, cfi_frame, handle_angle, support_feet
 
 __all__ = [
     "GLOVE_OBJECT_KINDS",
@@ -53,7 +55,8 @@ __all__ = [
 ]
 
 GLOVE_OBJECT_KINDS = ("tactile_glove", "cylinder", "mug")
-"""Layout ``object`` kinds executed on the mug (the glove's sensors are on the hand)."""
+"""Layout ``object`` kinds of our own glove model (kept for old callers; the mount is decided by
+:func:`pbd.objects.sensor_mount`)."""
 MUG_SUPPORT_BODY = "mug_support"
 _SUPPORT_BIT = 2  # contype/conaffinity bit of the feet and the support pads (hand and mug use bit 1)
 _FOOT_RADIUS = 0.003
@@ -66,83 +69,9 @@ SUPPORT_FRICTION = 0.8
 _PAD_THICKNESS = 0.004
 
 
-@dataclass(frozen=True)
-class MugGeometry:
-    """A mug: a cylinder (axis z, centre at the origin) with a handle.
-
-    Attributes
-    ----------
-    radius, height : float
-        [m] of the cylindrical body.
-    mass : float
-        [kg].
-    handle_offset : float
-        [m] how far the handle's outer bar stands off the wall.
-    handle_span : float
-        [m] axial length of the handle's outer bar.
-    handle_radius : float
-        [m] capsule radius of the handle.
-    name : str
-    """
-
-    radius: float = 0.041
-    height: float = 0.095
-    mass: float = 0.30
-    handle_offset: float = 0.025
-    handle_span: float = 0.055
-    handle_radius: float = 0.005
-    name: str = "mug"
-
-    def __post_init__(self) -> None:
-        for key in ("radius", "height", "mass", "handle_radius"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value > 0):
-                raise SceneError(f"mug {key} must be a positive number, got {value!r}")
-        if self.handle_span >= self.height:
-            raise SceneError(f"mug handle_span {self.handle_span} m must be shorter than its height {self.height} m")
-
-    @property
-    def r_max(self) -> float:
-        """Largest distance of a surface point of the body from the centre [m] (λ = 1/r_max)."""
-        return math.hypot(self.radius, 0.5 * self.height)
-
-    @classmethod
-    def from_object(cls, obj: dict[str, Any] | None) -> MugGeometry:
-        """From a layout ``object`` of kind "cylinder"/"mug" (radius, height, mass); else :data:`MUG`."""
-        if not obj or obj.get("kind") not in ("cylinder", "mug"):
-            return MUG
-        return cls(
-            radius=float(obj.get("radius", MUG.radius)),
-            height=float(obj.get("height", MUG.height)),
-            mass=float(obj.get("mass", MUG.mass)),
-            name=str(obj.get("name", obj.get("kind"))),
-        )
-
-    def cylinder(self) -> Any:
-        """The same body as a :class:`pbd.targets.tactile.Cylinder` (what the tactile targets plan on)."""
-        from pbd.targets.tactile import Cylinder
-
-        return Cylinder(radius=self.radius, height=self.height, mass=self.mass, name=self.name)
-
-
-MUG = MugGeometry()
-"""The default mug: r = 41 mm, h = 95 mm, 0.30 kg (a common 300 ml mug)."""
-
-
 def is_glove_layout(layout: Any) -> bool:
-    """Is ``layout`` a device executed on the mug (sensors on the hand)? (object kind in :data:`GLOVE_OBJECT_KINDS`)"""
-    obj = getattr(layout, "object", None) or {}
-    return obj.get("kind") in GLOVE_OBJECT_KINDS
-
-
-def cylinder_inertia(mass: float, radius: float, height: float) -> NDArray[np.float64]:
-    """Principal inertia (3,) [kg m^2] of a solid uniform cylinder about its centre (axis z).
-
-    ``I_zz = m r^2 / 2``, ``I_xx = I_yy = m (3 r^2 + h^2) / 12``.
-    """
-    izz = 0.5 * mass * radius**2
-    ixx = mass * (3.0 * radius**2 + height**2) / 12.0
-    return np.array([ixx, ixx, izz])
+    """Are the sensors of ``layout`` on the hand? (:func:`pbd.objects.is_hand_mounted`)"""
+    return is_hand_mounted(layout)
 
 
 def _rotation(quat: ArrayLike) -> NDArray[np.float64]:
@@ -158,69 +87,6 @@ def _quat_z_to(n: NDArray[np.float64]) -> list[float]:
         return [0.0, 1.0, 0.0, 0.0]
     q = np.array([1.0 + c, -n[1], n[0], 0.0])
     return list(q / np.linalg.norm(q))
-
-
-def handle_angle(rotation: ArrayLike, centre: ArrayLike, avoid: ArrayLike) -> float:
-    """Direction of the handle [rad] in the mug's xy-plane: the farthest from the points ``avoid``.
-
-    Parameters
-    ----------
-    rotation : (3, 3)
-        Mug frame -> world.
-    centre : (3,) [m]
-        Mug centre in the world.
-    avoid : (K, 3) [m]
-        World points the handle must stay away from (the fingertips at the pre-grasp posture,
-        the palm).
-
-    Returns
-    -------
-    float
-        Angle (multiple of 15°) maximising the smallest distance from the handle's outer bar
-        to ``avoid``.
-    """
-    rot = np.asarray(rotation, dtype=np.float64)
-    pts = (np.asarray(avoid, dtype=np.float64).reshape(-1, 3) - np.asarray(centre)) @ rot  # mug frame
-    best, best_d = 0.0, -math.inf
-    for k in range(24):
-        th = k * math.pi / 12
-        u = np.array([math.cos(th), math.sin(th), 0.0])
-        d = float(np.min(np.linalg.norm(pts - 0.066 * u, axis=1))) if len(pts) else 0.0
-        if d > best_d + 1e-9:
-            best, best_d = th, d
-    return best
-
-
-def support_feet(mug: MugGeometry, rotation: ArrayLike, *, cradle_angle: float = math.radians(40.0)
-                 ) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
-    """Where the mug rests: ``(point, direction)`` pairs in the mug frame.
-
-    ``point`` (3,) [m] is a contact point on the mug's surface, ``direction`` (3,) the unit
-    outward surface normal there (the support pad is tangent to the surface at ``point``).
-    Horizontal axis (world |z| of the axis < 0.7): two V-cradles at the ends; else three points
-    under the rim of the lower end.
-    """
-    rot = np.asarray(rotation, dtype=np.float64)
-    axis_w = rot[:, 2]
-    down_obj = rot.T @ np.array([0.0, 0.0, -1.0])
-    feet: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = []
-    if abs(axis_w[2]) < 0.7:
-        radial = down_obj - down_obj[2] * np.array([0.0, 0.0, 1.0])
-        radial /= np.linalg.norm(radial)
-        phi0 = math.atan2(radial[1], radial[0])
-        z_end = 0.5 * mug.height - 0.004
-        for z in (-z_end, z_end):
-            for s in (-1.0, 1.0):
-                u = np.array([math.cos(phi0 + s * cradle_angle), math.sin(phi0 + s * cradle_angle), 0.0])
-                feet.append((np.array([mug.radius * u[0], mug.radius * u[1], z]), u))
-    else:
-        sign = 1.0 if down_obj[2] > 0 else -1.0  # the mug-frame end that faces down
-        n = np.array([0.0, 0.0, sign])
-        for k in range(3):
-            th = 2 * math.pi * k / 3 + math.pi / 6
-            r = mug.radius - 0.006
-            feet.append((np.array([r * math.cos(th), r * math.sin(th), sign * 0.5 * mug.height]), n))
-    return feet
 
 
 def add_mug(
@@ -330,24 +196,3 @@ def add_mug(
                              rgba=[0.45, 0.35, 0.25, 1.0], group=1)
             geoms.append(f"object_foot{k}")
     return ObjectReplica(body=OBJECT_BODY, joint=joint_name, geoms=tuple(geoms), pad_sites=(), pad_sensors=())
-
-
-@dataclass(frozen=True)
-class CfiFrame:
-    """Torque origin (3,) [m] (object frame) and radius r [m] (λ = 1/r) of a CFI on the object."""
-
-    torque_origin: NDArray[np.float64]
-    radius: float
-
-
-def cfi_frame(layout: Any) -> Any:
-    """Where the CFI of the robot's contacts on the object of ``layout`` is taken.
-
-    An instrumented object (the prism): the layout itself (its torque origin and radius). A glove
-    layout (sensors on the hand): the mug's centre and ``r_max`` (:meth:`MugGeometry.r_max`), the
-    λ the tactile targets used (the glove's own map of the hand is not the object).
-    """
-    if not is_glove_layout(layout):
-        return layout
-    mug = MugGeometry.from_object(layout.object)
-    return CfiFrame(torque_origin=np.zeros(3), radius=mug.r_max)

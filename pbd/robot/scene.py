@@ -23,12 +23,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from pbd.errors import SceneError
 from pbd.robot.hand_model import HandModel, load_hand
-from pbd.robot.mug import MugGeometry, add_mug, handle_angle, is_glove_layout
-from pbd.robot.objects import FIXTURES, ObjectReplica, add_prism_replica
+from pbd.objects import MugGeometry, handle_angle, is_hand_mounted
+from pbd.robot.mug import add_mug
+from pbd.robot.objects import FIXTURES, ObjectReplica, add_object_replica
 from pbd.robot.urdf import WORLD_LINK
 from pbd.sensing import SensorLayout, matsuo_prism
 
-__all__ = ["CONTACT_SETTINGS", "ContactSettings", "Scene", "build_scene", "rpy_to_quat"]
+__all__ = ["CONTACT_SETTINGS", "ContactSettings", "Scene", "build_scene", "default_object_pose", "rpy_to_quat"]
 
 
 @dataclass(frozen=True)
@@ -418,7 +419,7 @@ def _finish_hand(spec: mujoco.MjSpec, hand: HandModel, cs: ContactSettings) -> N
     _exclude_palm_neighbours(spec, hand)
 
 
-def _add_world(spec: mujoco.MjSpec, hand: HandModel, floor: bool) -> None:
+def _add_world(spec: mujoco.MjSpec, hand: HandModel, floor: bool, target: NDArray[np.float64]) -> None:
     cfg = hand.config
     if floor:
         spec.worldbody.add_geom(
@@ -430,7 +431,6 @@ def _add_world(spec: mujoco.MjSpec, hand: HandModel, floor: bool) -> None:
         )
     spec.worldbody.add_light(name="key", pos=[0.5, -0.5, 1.0], dir=[-0.5, 0.5, -1.0], diffuse=[0.8, 0.8, 0.8])
     spec.worldbody.add_light(name="fill", pos=[-0.5, 0.5, 0.8], dir=[0.5, -0.5, -0.8], diffuse=[0.4, 0.4, 0.4])
-    target = cfg.object_pos
     eye = target + cfg.camera_offset
     fwd = target - eye
     fwd /= np.linalg.norm(fwd)
@@ -443,26 +443,67 @@ def _add_world(spec: mujoco.MjSpec, hand: HandModel, floor: bool) -> None:
 
 
 def _add_glove_mug(spec: mujoco.MjSpec, hand: HandModel, layout: SensorLayout, fixture: str,
-                   hinge_damping: float, settings: ContactSettings, floor: bool) -> ObjectReplica:
+                   hinge_damping: float, settings: ContactSettings, floor: bool,
+                   pose: tuple[NDArray[np.float64], NDArray[np.float64]]) -> ObjectReplica:
     """The mug of the glove tasks (:mod:`pbd.robot.mug`), handle away from the fingertips and palm."""
     cfg = hand.config
-    quat = rpy_to_quat(cfg.object_rpy)
-    rot = pin.rpy.rpyToMatrix(np.asarray(cfg.object_rpy, dtype=np.float64))
+    pos, quat = pose
+    rot = _quat_mat(quat)
     q_pre = hand.posture("pre_grasp") if "pre_grasp" in hand.postures else np.zeros(hand.n_joints)
     avoid = np.vstack([hand.fingertip_positions(q_pre), np.asarray(cfg.palm_pos, dtype=np.float64)[None]])
     return add_mug(
         spec,
         MugGeometry.from_object(layout.object),
-        pos=cfg.object_pos,
+        pos=pos,
         quat=quat,
         fixture=fixture,
         hinge_damping=hinge_damping,
-        handle=handle_angle(rot, cfg.object_pos, avoid),
+        handle=handle_angle(rot, pos, avoid),
         floor_z=cfg.floor_z if floor else None,
         friction=settings.friction,
         solref=settings.solref,
         solimp=settings.solimp,
     )
+
+
+def _quat_mat(quat: ArrayLike) -> NDArray[np.float64]:
+    mat = np.zeros(9)
+    q = np.asarray(quat, dtype=np.float64)
+    mujoco.mju_quat2Mat(mat, q / np.linalg.norm(q))
+    return mat.reshape(3, 3)
+
+
+def _mat_quat(rot: NDArray[np.float64]) -> NDArray[np.float64]:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(rot, dtype=np.float64).reshape(9))
+    return q
+
+
+def default_object_pose(hand: HandModel, shape: object | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """World pose (pos (3,) [m], quat wxyz (4,)) of the layout frame that puts ``shape``'s own frame
+    (centre, axis) where the robot TOML's ``[scene] object_pos`` / ``object_rpy`` put the reference
+    prism's. For the reference prism (centre at the layout origin, axis z) that is the TOML pose itself."""
+    pos = np.asarray(hand.config.object_pos, dtype=np.float64)
+    rot = _quat_mat(rpy_to_quat(hand.config.object_rpy))
+    if shape is None:
+        return pos.copy(), rpy_to_quat(hand.config.object_rpy)
+    r_local = np.asarray(shape.rotation)  # type: ignore[attr-defined]
+    c_local = np.asarray(shape.centre)  # type: ignore[attr-defined]
+    rot_w = rot @ r_local.T  # world <- layout
+    return pos - rot_w @ c_local, _mat_quat(rot_w)
+
+
+def _palm_to_world(hand: HandModel, pose: tuple[ArrayLike, ArrayLike]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    try:
+        pos = np.asarray(pose[0], dtype=np.float64).reshape(3)
+        quat = np.asarray(pose[1], dtype=np.float64).reshape(4)
+    except (TypeError, ValueError, IndexError):
+        raise SceneError(f"object_pose must be (pos (3,) [m], quat wxyz (4,)), got {pose!r}") from None
+    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat)) and np.linalg.norm(quat) > 1e-9):
+        raise SceneError(f"object_pose must be finite with a non-zero quaternion, got {pose!r}")
+    r_palm = _quat_mat(rpy_to_quat(hand.config.palm_rpy))
+    p_palm = np.asarray(hand.config.palm_pos, dtype=np.float64)
+    return p_palm + r_palm @ pos, _mat_quat(r_palm @ _quat_mat(quat))
 
 
 def build_scene(
@@ -474,6 +515,8 @@ def build_scene(
     settings: ContactSettings = CONTACT_SETTINGS,
     hinge_damping: float = 0.005,
     timestep: float | None = None,
+    object_pose: tuple[ArrayLike, ArrayLike] | None = None,
+    shape: object | None = None,
 ) -> Scene:
     """Assemble hand + object replica + floor into a MuJoCo model (MjSpec) and return a Scene.
 
@@ -481,10 +524,10 @@ def build_scene(
     ----------
     hand : HandModel or robot name
     layout : SensorLayout, optional
-        The instrumented object (default ``matsuo_prism()``); placed at the robot config's
-        ``object_pos`` / ``object_rpy``. A glove layout (sensors on the hand, object kind in
-        :data:`pbd.robot.mug.GLOVE_OBJECT_KINDS`) gets the mug of :mod:`pbd.robot.mug` on its
-        support instead (no pads; the hand wears the virtual glove of the execution).
+        The instrumented object (default ``matsuo_prism()``): its replica (:func:`add_object_replica`,
+        the object of :func:`pbd.objects.object_of_layout`) with one pad per sensor. Hand-mounted
+        sensors (:func:`pbd.objects.sensor_mount`: a glove) get the held mug of :mod:`pbd.robot.mug`
+        on its support instead (no pads; the hand wears the virtual glove of the execution).
     fixture : {"free", "hinge", "fixed"}
         How the object is held: free (falls on the floor if released), hinge about its axis
         with ``hinge_damping`` [N m s/rad], or welded.
@@ -496,6 +539,13 @@ def build_scene(
         Viscous damping of the hinge fixture [N m s/rad].
     timestep : float, optional
         Simulation step [s]; overrides ``settings.timestep`` (default 0.001).
+    object_pose : (pos (3,) [m], quat wxyz (4,)), optional
+        Pose of the object's body frame (the layout's frame; the mug's own frame for a glove)
+        relative to the palm mount (the robot TOML's ``palm_pos`` / ``palm_rpy``). Default
+        :func:`default_object_pose`: the TOML's ``object_pos`` / ``object_rpy`` for the object's
+        own frame (centre, axis).
+    shape : pbd.objects.ObjectShape, optional
+        The object, if already known (default from the layout).
     """
     t0 = time.perf_counter()
     if timestep is not None:
@@ -515,21 +565,36 @@ def build_scene(
     spec.modelname = f"pbd_{hand.name}"
     _apply_options(spec, settings)
     _finish_hand(spec, hand, settings)
-    if is_glove_layout(layout):  # sensors on the hand (virtual glove): the object is the mug
-        replica = _add_glove_mug(spec, hand, layout, fixture, hinge_damping, settings, floor)
+    hand_mounted = is_hand_mounted(layout)
+    if shape is None and not hand_mounted and (layout.object or {}).get("kind") != "hexagonal_prism":
+        from pbd.errors import LayoutError
+        from pbd.objects import object_of_layout
+
+        try:
+            shape = object_of_layout(layout)
+        except LayoutError as exc:
+            raise SceneError(f"no replica for layout {layout.name!r}: {exc}") from None
+    if object_pose is None:
+        pose = default_object_pose(hand, None if hand_mounted else shape)
     else:
-        replica = add_prism_replica(
+        pose = _palm_to_world(hand, object_pose)
+    if hand_mounted:  # sensors on the hand (virtual glove): the object is the held mug
+        replica = _add_glove_mug(spec, hand, layout, fixture, hinge_damping, settings, floor, pose)
+    else:
+        replica = add_object_replica(
             spec,
             layout,
-            pos=hand.config.object_pos,
-            quat=rpy_to_quat(hand.config.object_rpy),
+            pos=pose[0],
+            quat=pose[1],
+            shape=shape,
             fixture=fixture,
             hinge_damping=hinge_damping,
             friction=settings.friction,
             solref=settings.solref,
             solimp=settings.solimp,
         )
-    _add_world(spec, hand, floor)
+    centre = shape.centre if shape is not None else np.zeros(3)  # type: ignore[attr-defined]
+    _add_world(spec, hand, floor, pose[0] + _quat_mat(pose[1]) @ centre)
     try:
         model = spec.compile()
     except ValueError as exc:

@@ -14,7 +14,7 @@ A tactile primitive says which hand regions press and how hard (``region_levels`
   scale that is 0.1-4 N per fingertip: below what holding a mug takes, so the balancing QP
   overrides the pattern and every primitive gets the same forces; measured on the synthetic mug
   tasks). A fingertip's normal force is the sum over its finger's active regions.
-* **object**: a cylinder of a mug's size (:class:`Cylinder`, from the layout's ``object`` when it
+* **object**: a cylinder of a mug's size (:class:`pbd.objects.Cylinder`, from the layout's ``object`` when it
   describes one), placed at the robot config's object pose, axis = object z. Each fingertip's
   contact point is on the cylinder in the direction of its default pad on the prism grasp (same
   height), inward normal radial.
@@ -33,13 +33,13 @@ A tactile primitive says which hand regions press and how hard (``region_levels`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pbd.errors import InfeasibleTargetError, LayoutError
+from pbd.objects.cylinder import Cylinder
 from pbd.primitives import Primitive
 from pbd.sensing.layout import SensorLayout
 from pbd.targets.cfi_matching import cfi_relative_error, contact_cfi
@@ -62,45 +62,6 @@ REGION_FORCES = ("mean", "total")
 
 ACTIVE_LEVELS = ("LowActive", "HighActive")
 """Activation levels that make a region (and its finger) active (Faria: NotActive is [0, 10])."""
-
-
-@dataclass(frozen=True)
-class Cylinder:
-    """A cylindrical object (a mug), centre at the object-frame origin, axis z.
-
-    Attributes
-    ----------
-    radius, height : float [m]
-    mass : float [kg]
-    name : str
-    """
-
-    radius: float = 0.041
-    height: float = 0.095
-    mass: float = 0.30
-    name: str = "mug"
-
-    @property
-    def r_max(self) -> float:
-        """Largest distance of a surface point from the centre [m] (λ = 1/r_max)."""
-        return math.hypot(self.radius, 0.5 * self.height)
-
-    @classmethod
-    def from_object(cls, obj: dict[str, Any] | None) -> Cylinder:
-        """From a layout's ``object`` dict of kind "cylinder"/"mug" (keys radius, height, mass), else the
-        scene's default mug (``pbd.robot.mug.MUG``, the body the execution simulates)."""
-        if not obj or obj.get("kind") not in ("cylinder", "mug"):
-            try:
-                from pbd.robot.mug import MUG
-            except ImportError:  # pragma: no cover - robot package without the mug
-                return cls()
-            return MUG.cylinder()
-        return cls(
-            radius=float(obj.get("radius", cls.radius)),
-            height=float(obj.get("height", cls.height)),
-            mass=float(obj.get("mass", cls.mass)),
-            name=str(obj.get("name", obj.get("kind"))),
-        )
 
 
 def region_fingers(hand: Any) -> dict[str, int | None]:
