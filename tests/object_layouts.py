@@ -30,7 +30,9 @@ def _finish(name, pos, nrm, rng, rot, shift, pos_noise, angle_noise, prefix="s")
         nrm = nrm + rng.normal(0.0, angle_noise, nrm.shape)
         nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
     names = tuple(f"{prefix}{i + 1:02d}" for i in range(len(pos)))
-    return SensorLayout(name=name, names=names, positions=pos, normals=nrm, reading_units="N", saturation=100.0)
+    return SensorLayout(
+        name=name, names=names, positions=pos, normals=nrm, reading_units="N", saturation=100.0, torque_origin=shift
+    )
 
 
 def prism_layout(n_faces, apothem, n_pads, *, rng, pitch=None, lateral_cols=1, rot=None, shift=None,

@@ -1,4 +1,5 @@
-"""``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N]``, ``pbd synth --list``."""
+"""``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N] [--layout L.json] [--rate HZ]``,
+``pbd synth --list``."""
 
 from __future__ import annotations
 
@@ -37,6 +38,16 @@ def register(subparsers: Any) -> None:
         metavar="N",
         help="perform the protocol's rotations N times (screw; e.g. 80 for a one-hour benchmark log)",
     )
+    p.add_argument(
+        "--layout",
+        metavar="L.json",
+        default=None,
+        help="instrumented object of your own (pbd.layout/1 JSON; screw, writing): the grasps are placed on "
+        "its object (its 'object' entry, else inferred from the pads)",
+    )
+    p.add_argument(
+        "--rate", type=float, default=None, metavar="HZ", help="sampling rate [Hz] (screw, writing; default 33)"
+    )
     p.add_argument("--list", action="store_true", help="list the tasks and exit")
     p.set_defaults(func=run)
 
@@ -60,6 +71,12 @@ def run(args: argparse.Namespace) -> int:
         kw["duration_scale"] = args.duration_scale
     if args.repeats is not None:
         kw["repeats"] = args.repeats
+    if args.layout is not None:
+        from pbd.sensing import SensorLayout
+
+        kw["layout"] = SensorLayout.load_json(args.layout)
+    if args.rate is not None:
+        kw["rate"] = args.rate
     from pbd._io import check_output_path
     from pbd.logs import save
 

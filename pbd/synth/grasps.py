@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,7 +27,17 @@ from numpy.typing import NDArray
 from pbd.errors import LayoutError
 from pbd.sensing.layout import SensorLayout
 
-__all__ = ["PAD_RADIUS", "Contact", "Grasp", "face_of_pads", "footprint", "footprints"]
+__all__ = [
+    "PAD_RADIUS",
+    "Contact",
+    "Grasp",
+    "face_of_pads",
+    "footprint",
+    "footprints",
+    "grasp_surface",
+    "is_reference_prism",
+    "synth_layout",
+]
 
 PAD_RADIUS = 0.00475
 """FlexiForce sensing disc radius [m] (9.5 mm diameter)."""
@@ -84,13 +95,71 @@ class Grasp:
         """Absolute faces (0..5) of the contacts, in contact order."""
         return tuple((self.base_face + c.face) % 6 for c in self.contacts)
 
+    def touched(self, layout: SensorLayout) -> list[Any]:
+        """Sorted faces the contacts touch on ``layout``'s object: indices 0..5 on the reference prism,
+        the object's face names otherwise (:class:`pbd.synth.surface.GraspSurface`)."""
+        if is_reference_prism(layout):
+            return sorted(set(self.faces()))
+        return grasp_surface(layout).faces(self.contacts, self.base_face)
+
     def footprints(self, layout: SensorLayout) -> NDArray[np.float64]:
-        """(C, N) pad forces [N] of each contact at its nominal force."""
+        """(C, N) pad forces [N] of each contact at its nominal force (any layout: its object's surface)."""
+        if not is_reference_prism(layout):
+            return grasp_surface(layout).footprints(self.contacts, self.base_face)
         return footprints(layout, self.contacts, self.base_face)
 
     def pad_forces(self, layout: SensorLayout) -> NDArray[np.float64]:
         """(N,) true normal force on each pad [N] when the grasp is held at its nominal forces."""
         return self.footprints(layout).sum(axis=0)
+
+
+_SURFACES: dict[int, tuple[SensorLayout, Any]] = {}
+
+
+def is_reference_prism(layout: SensorLayout) -> bool:
+    """Is ``layout`` Matsuo's device (object kind "hexagonal_prism", regions face0..face5)?"""
+    obj = layout.object or {}
+    return obj.get("kind") == "hexagonal_prism" and all(
+        r is not None and r.startswith("face") and r[4:].isdigit() and int(r[4:]) < 6 for r in layout.regions
+    )
+
+
+def grasp_surface(layout: SensorLayout) -> Any:
+    """The :class:`pbd.synth.surface.GraspSurface` of ``layout`` (built once per layout object)."""
+    from pbd.synth.surface import GraspSurface
+
+    hit = _SURFACES.get(id(layout))
+    if hit is None or hit[0] is not layout:
+        if len(_SURFACES) > 16:
+            _SURFACES.clear()
+        hit = (layout, GraspSurface.of(layout))
+        _SURFACES[id(layout)] = hit
+    return hit[1]
+
+
+def synth_layout(layout: SensorLayout | None, rate: float | None, task: str) -> tuple[SensorLayout, float]:
+    """The layout and rate [Hz] of a synthetic prism-task demo: Matsuo's device at 33 Hz by default;
+    a user's object-mounted layout (its object found now, so a bad layout fails before synthesis)."""
+    import math
+
+    from pbd.errors import ConfigError
+    from pbd.objects import sensor_mount
+    from pbd.sensing.prism import PRISM_RATE_HZ, matsuo_prism
+
+    if layout is None:
+        layout = matsuo_prism()
+    elif sensor_mount(layout) != "object":
+        raise ConfigError(
+            f"synth task {task!r}: layout {layout.name!r} has its sensors on the hand (a glove); the {task} task "
+            "needs sensors on the object (a glove demo is `pbd synth mug_reorientation|mug_displacement`)"
+        )
+    elif not is_reference_prism(layout):
+        grasp_surface(layout)
+    if rate is None:
+        rate = float((layout.object or {}).get("rate_hz", PRISM_RATE_HZ))
+    if not (isinstance(rate, int | float) and math.isfinite(rate) and 1.0 <= rate <= 10000.0):
+        raise ConfigError(f"synth task {task!r}: rate must be in [1, 10000] Hz, got {rate!r}")
+    return layout, float(rate)
 
 
 def face_of_pads(layout: SensorLayout) -> NDArray[np.int64]:

@@ -29,8 +29,8 @@ from numpy.typing import NDArray
 
 from pbd.errors import ConfigError
 from pbd.logs.demo_log import DemoLog
-from pbd.sensing.prism import PRISM_RATE_HZ, matsuo_prism
-from pbd.synth.grasps import Contact, Grasp
+from pbd.sensing.layout import SensorLayout
+from pbd.synth.grasps import Contact, Grasp, synth_layout
 from pbd.synth.sensor_model import FlexiForceModel
 from pbd.synth.subject import Subject, streams
 from pbd.synth.timeline import ForceTrajectory, Phase, phase_bounds, render_log, smoothstep, tremor
@@ -128,6 +128,8 @@ def screw_task(
     duration_scale: float = 1.0,
     repeats: int = 1,
     sensor: FlexiForceModel | None = None,
+    layout: SensorLayout | None = None,
+    rate: float | None = None,
 ) -> DemoLog:
     """Synthesize the screw task of Matsuo IV-A for subject ``seed``.
 
@@ -140,6 +142,11 @@ def screw_task(
     repeats : int
         Number of times the protocol's six rotations (steps 2-7) are performed (>= 1), each time
         on a new permutation of the faces; e.g. 80 for a one-hour benchmark log.
+    layout : SensorLayout, optional
+        The instrumented object (default Matsuo's prism, :func:`pbd.sensing.matsuo_prism`); any
+        object-mounted layout: the grasps are placed on its object (:class:`pbd.synth.surface.GraspSurface`).
+    rate : float, optional
+        Sampling rate [Hz] (default the layout object's ``rate_hz``, else 33 Hz).
     sensor : FlexiForceModel, optional
         Pad model; default :class:`FlexiForceModel` with the subject session's noise level.
 
@@ -154,8 +161,7 @@ def screw_task(
     if int(repeats) != repeats or repeats < 1:
         raise ConfigError(f"synth task 'screw': repeats must be an integer >= 1, got {repeats!r}")
     repeats = int(repeats)
-    rate = PRISM_RATE_HZ
-    layout = matsuo_prism()
+    layout, rate = synth_layout(layout, rate, task='screw')
     st = streams(seed)
     subject = Subject.draw(seed, st.subject)
     if sensor is None:
@@ -183,7 +189,7 @@ def screw_task(
             info: dict[str, object] = {"rotation": 6 * cycle + k + 1}
             if repeats > 1:
                 info["cycle"] = cycle + 1
-            info.update(base_face=grasp.base_face, faces=sorted(set(grasp.faces())))
+            info.update(base_face=grasp.base_face, faces=grasp.touched(layout))
             phases.append(Phase("approach", dur(0.2, 0.5, True), {"paper_step": paper_rot, **info}))
             phases.append(Phase(direction, dur(2.5, 4.5), {"paper_step": paper_rot, **info}))
             phases.append(Phase("release", dur(0.2, 0.5, True), {"paper_step": paper_rot, **info}))

@@ -38,8 +38,9 @@ from numpy.typing import NDArray
 
 from pbd.errors import ConfigError
 from pbd.logs.demo_log import DemoLog
-from pbd.sensing.prism import PRISM_MASS, PRISM_RATE_HZ, matsuo_prism
-from pbd.synth.grasps import Contact, Grasp
+from pbd.sensing.layout import SensorLayout
+from pbd.sensing.prism import PRISM_MASS
+from pbd.synth.grasps import Contact, Grasp, grasp_surface, is_reference_prism, synth_layout
 from pbd.synth.sensor_model import FlexiForceModel
 from pbd.synth.subject import Subject, streams
 from pbd.synth.timeline import ForceTrajectory, Phase, phase_bounds, render_log, smoothstep, tremor
@@ -155,6 +156,8 @@ def writing_task(
     *,
     duration_scale: float = 1.0,
     sensor: FlexiForceModel | None = None,
+    layout: SensorLayout | None = None,
+    rate: float | None = None,
 ) -> DemoLog:
     """Synthesize the writing task of Matsuo IV-B for subject ``seed``.
 
@@ -164,6 +167,11 @@ def writing_task(
         Subject/session seed (same seed -> identical log).
     duration_scale : float
         Multiplies every step duration (> 0).
+    layout : SensorLayout, optional
+        The instrumented object (default Matsuo's prism, :func:`pbd.sensing.matsuo_prism`); any
+        object-mounted layout: the grasps are placed on its object (:class:`pbd.synth.surface.GraspSurface`).
+    rate : float, optional
+        Sampling rate [Hz] (default the layout object's ``rate_hz``, else 33 Hz).
     sensor : FlexiForceModel, optional
         Pad model; default with the subject session's noise level.
 
@@ -175,8 +183,7 @@ def writing_task(
     """
     if not duration_scale > 0:
         raise ConfigError(f"duration_scale must be > 0, got {duration_scale!r}")
-    rate = PRISM_RATE_HZ
-    layout = matsuo_prism()
+    layout, rate = synth_layout(layout, rate, task='writing')
     st = streams(seed)
     subject = Subject.draw(seed, st.subject)
     if sensor is None:
@@ -208,7 +215,7 @@ def writing_task(
         info: dict[str, object] = {"step": step, "description": text, "group": group}
         g = {3: "carry", 2: "carry", 14: "carry_back"}.get(step, "pen" if 5 <= step <= 13 else None)
         if g is not None:
-            info["faces"] = sorted(set(faces_of[g].faces()))
+            info["faces"] = faces_of[g].touched(layout)
         phases.append(Phase(group, rng.uniform(lo, hi) * subject.tempo * duration_scale, info))
     bounds = phase_bounds(phases, rate)
     n = int(bounds[-1])
@@ -322,7 +329,7 @@ def writing_task(
             "protocol": "Matsuo 2009 IV-B writing task (16 steps in 8 groups I-VIII)",
             "labels": list(WRITING_GROUPS),
             "groups": {grp: [st_[0] for st_ in WRITING_STEPS if st_[2] == grp] for grp in WRITING_GROUPS},
-            "object_mass_kg": PRISM_MASS,
+            "object_mass_kg": PRISM_MASS if is_reference_prism(layout) else grasp_surface(layout).shape.mass_kg,
             "duration_scale": float(duration_scale),
         },
     )
