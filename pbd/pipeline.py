@@ -76,6 +76,7 @@ def run_pipeline(
     time_scale: float = 1.0,
     control_rate: float = 1000.0,
     targets_params: dict[str, Any] | None = None,
+    held_object: str | None = None,
 ) -> dict[str, Any]:
     """Segment a demo, map its primitives to force targets, execute them, evaluate; write all to ``out_dir``.
 
@@ -108,6 +109,9 @@ def run_pipeline(
     time_scale, control_rate : see :func:`pbd.execution.execute`.
     targets_params : dict, optional
         Keyword arguments of :func:`pbd.targets.make_targets`.
+    held_object : str, optional
+        What a glove demo's hand held (hand-mounted sensors; default the layout's ``object.held``,
+        else "mug"); see :class:`pbd.targets.demo_setup.DemoSetup`.
 
     Returns
     -------
@@ -118,11 +122,9 @@ def run_pipeline(
     from pbd.evaluation import evaluate, write_report
     from pbd.execution import execute
     from pbd.robot import load_hand
-    from pbd.robot.mug import is_glove_layout
     from pbd.robot.scene import build_scene
     from pbd.segmentation import segment
-    from pbd.targets import make_targets
-    from pbd.targets.glove import glove_fixture, glove_params, glove_targets, glove_timing
+    from pbd.targets.demo_setup import DemoSetup
 
     wall0 = time.perf_counter()
     out = Path(out_dir)
@@ -134,16 +136,13 @@ def run_pipeline(
     if method == "tactile" and model is None:
         raise ConfigError("method 'tactile' needs a trained classifier: pass model=<path> (--model)")
 
+    setup = DemoSetup.of(demo.layout, held=held_object)  # where the sensors were, what was held
     sequence, fitted = segment(demo, method=method, k=k, model=model, random_state=seed)
     if not sequence.source:
         sequence.source = str(demo_file)
     hand = load_hand(robot)
-    if is_glove_layout(demo.layout):  # sensors on the hand: the mug, targets on the robot's force scale
-        targets = glove_targets(sequence, hand, **glove_params(targets_params))
-        fixture = glove_fixture(fixture, FIXTURE)
-    else:
-        # the targets leave to the fixture what it reacts (the hinge: everything but the axial torque)
-        targets = make_targets(sequence, hand, **{"fixture": fixture, **(targets_params or {})})
+    fixture = setup.fixture(fixture, FIXTURE)
+    targets = setup.make_targets(sequence, hand, fixture=fixture, params=targets_params)
     sequence.targets = targets.to_dict()
 
     out.mkdir(parents=True, exist_ok=True)
@@ -152,7 +151,7 @@ def run_pipeline(
     paths["model"] = Path(fitted.save(out / "model.json", overwrite=overwrite) or out / "model.json")
     paths["targets"] = targets.save(out / "targets.json", overwrite=overwrite)
 
-    scene = build_scene(hand, demo.layout, fixture=fixture, hinge_damping=hinge_damping)
+    scene = build_scene(hand, demo.layout, fixture=fixture, hinge_damping=hinge_damping, shape=setup.scene_shape())
     exec_log = execute(
         sequence,
         targets,
@@ -161,7 +160,7 @@ def run_pipeline(
         control_rate=control_rate,
         progress=progress,
         controller_params=controller_params,
-        timing=glove_timing() if is_glove_layout(demo.layout) else None,
+        timing=setup.timing(),
     )
     interrupted = bool(exec_log.meta.get("interrupted"))
     exec_log.meta["demo"] = str(demo_file)
@@ -191,6 +190,7 @@ def run_pipeline(
             "robot": hand.name,
             "fixture": fixture,
             "hinge_damping": hinge_damping,
+            **setup.describe(),
             "method": method,
             "k": k,
             "seed": seed,

@@ -29,6 +29,12 @@ def register(subparsers: Any) -> None:
         choices=("hinge", "free", "fixed"),
         help="how the object is held (default hinge: turns about its axis with damping)",
     )
+    p.add_argument(
+        "--object",
+        default=None,
+        metavar="NAME",
+        help="what a glove demo's hand held (hand-mounted sensors): mug (default: the layout's object.held, else mug)",
+    )
     p.add_argument("--time-scale", type=float, default=1.0, help="execution time per demo time (default 1)")
     p.add_argument("--seed", type=int, default=0, help="random state of the segmenter")
     p.add_argument("--video", action="store_true", help="also render exec.mp4 (offscreen)")
@@ -68,6 +74,7 @@ def _run(args: argparse.Namespace) -> int:
             overwrite=args.force,
             fixture=args.fixture,
             time_scale=args.time_scale,
+            held_object=args.object,
         )
     except KeyboardInterrupt as exc:
         print(f"pbd run: {exc or 'interrupted'}", file=sys.stderr)

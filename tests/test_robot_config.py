@@ -59,8 +59,9 @@ def test_errors(tmp_path) -> None:
                 'urdf = { package = "no-such-robot-data", path = "x.urdf" }',
             )
         )
-    with pytest.raises(ConfigError, match=r"unknown glove regions \['thumb_tip'\]"):
-        load_robot_config(_variant(tmp_path, 'thumb_distal = "finger0_tip"', 'thumb_tip = "finger0_tip"'))
+    # thumb_tip is an alias of thumb_distal (pbd.sensing.regions); an unknown name lists the vocabulary
+    with pytest.raises(ConfigError, match=r"unknown hand regions \['thumb_knuckle'\]; valid regions: thumb_"):
+        load_robot_config(_variant(tmp_path, 'thumb_distal = "finger0_tip"', 'thumb_knuckle = "finger0_tip"'))
     with pytest.raises(ConfigError, match="tip_radius"):
         load_robot_config(_variant(tmp_path, "tip_radius = 0.010", "tip_radius = -1"))
     with pytest.raises(ConfigError, match="equal length"):

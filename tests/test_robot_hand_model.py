@@ -150,8 +150,14 @@ def test_unknown_posture_joint(tmp_path) -> None:
 def test_every_glove_region_mapped(name: str) -> None:
     from pbd.robot import FARIA_REGIONS
 
+    from pbd.sensing.regions import HAND_REGIONS, PALM_AREAS
+
     hand = load_hand(name)
-    assert set(hand.regions) == set(FARIA_REGIONS)
+    assert set(hand.config.regions) == set(FARIA_REGIONS)
+    # the map covers the whole vocabulary: palm sub-areas (and the thumb's metacarpal) fall back to the palm
+    assert set(FARIA_REGIONS) <= set(HAND_REGIONS) <= set(hand.regions)
+    assert {hand.regions[a] for a in (*PALM_AREAS, "thumb_metacarpal")} == {hand.config.regions["palm"]}
+    assert hand.regions["index_tip"] == hand.regions["index_distal"]
     try:
         from pbd.sensing import tekscan_grip_glove
     except ImportError:  # pragma: no cover - glove written by another area

@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 from pbd.errors import ConfigError, RobotModelError
 from pbd.resources import robots_dir as _robots_dir
 from pbd.sensing.glove import FARIA_REGIONS
+from pbd.sensing.regions import canonical_region, vocabulary_text
 
 __all__ = [
     "FARIA_REGIONS",
@@ -237,9 +238,11 @@ def parse_robot_config(path: Path) -> RobotConfig:
     regions = raw.get("regions", {})
     if not isinstance(regions, dict) or not all(isinstance(v, str) for v in regions.values()):
         raise ConfigError(f"{where} [regions]: expected a table glove region -> link name")
-    unknown = sorted(set(regions) - set(FARIA_REGIONS))
+    unknown = sorted(r for r in regions if canonical_region(r) is None)
     if unknown:
-        raise ConfigError(f"{where} [regions]: unknown glove regions {unknown}; valid: {list(FARIA_REGIONS)}")
+        raise ConfigError(
+            f"{where} [regions]: unknown hand regions {unknown}; valid regions: {vocabulary_text()}"
+        )
     scene = raw.get("scene", {})
     swhere = f"{where} [scene]"
     return RobotConfig(

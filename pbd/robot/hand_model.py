@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from pbd.errors import ConfigError, RobotModelError
 from pbd.robot.config import RobotConfig, load_robot_config
 from pbd.robot.urdf import PreparedUrdf, prepare_urdf
+from pbd.sensing.regions import expand_region_map
 
 __all__ = ["HandModel", "load_hand"]
 
@@ -95,7 +96,8 @@ class HandModel:
                     f"{config.urdf_path.name}; links that exist: {body_frames}"
                 )
         self._tip_ids = [int(self.model.getFrameId(f)) for f in self.fingertips]
-        self.regions = dict(config.regions)
+        # the robot's map over the whole hand-region vocabulary (palm sub-areas fall back to the palm, ...)
+        self.regions = expand_region_map(config.regions, f"{config.source} [regions]")
         self.lower = np.array(self.model.lowerPositionLimit, dtype=np.float64)
         self.upper = np.array(self.model.upperPositionLimit, dtype=np.float64)
         self.torque_limit = self._per_joint(config.torque_limit, "torque_limit")
