@@ -143,7 +143,7 @@ class VirtualGlove:
         self.scales, self.default_scale = scales, float(default_scale)
         self.model, self.data = m, scene.data
         idx = layout.region_indices()
-        mapped = {r: link for r, link in hand.regions.items() if r in idx}
+        mapped = {r: hand.regions[r] for r in idx if r in hand.regions}  # any spelling of a vocabulary region
         missing = [r for r in layout.region_names if r not in mapped]
         if missing:
             raise LayoutError(

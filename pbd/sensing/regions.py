@@ -29,6 +29,7 @@ __all__ = [
     "PALM_AREAS",
     "REGION_ALIASES",
     "REGION_PARENTS",
+    "RegionMap",
     "canonical_region",
     "check_hand_regions",
     "expand_region_map",
@@ -102,7 +103,27 @@ def check_hand_regions(layout_name: str, regions: Iterable[str | None]) -> tuple
     return tuple(out)
 
 
-def expand_region_map(regions: Mapping[str, str], where: str = "[regions]") -> dict[str, str]:
+class RegionMap(dict):  # type: ignore[type-arg]
+    """A ``region -> value`` dict whose lookups also accept any spelling of a region (case, ``-``,
+    aliases: :func:`canonical_region`), so a glove's own region names find the robot's links."""
+
+    def __missing__(self, key: object) -> object:
+        c = canonical_region(str(key)) if isinstance(key, str) else None
+        if c is not None and c != key and dict.__contains__(self, c):
+            return dict.__getitem__(self, c)
+        raise KeyError(key)
+
+    def __contains__(self, key: object) -> bool:
+        if dict.__contains__(self, key):
+            return True
+        c = canonical_region(key) if isinstance(key, str) else None
+        return c is not None and dict.__contains__(self, c)
+
+    def get(self, key: object, default: object = None) -> object:  # type: ignore[override]
+        return self[key] if key in self else default
+
+
+def expand_region_map(regions: Mapping[str, str], where: str = "[regions]") -> RegionMap:
     """A robot's ``region -> link`` map extended to the whole vocabulary and its aliases.
 
     Each region the map does not name takes the link of its nearest named parent
@@ -114,7 +135,7 @@ def expand_region_map(regions: Mapping[str, str], where: str = "[regions]") -> d
         if c is None:
             raise LayoutError(f"{where}: unknown hand region {key!r}; valid regions: {vocabulary_text()}")
         base[c] = link
-    out: dict[str, str] = {}
+    out = RegionMap()
     for r in HAND_REGIONS:
         walk: str | None = r
         while walk is not None and walk not in base:

@@ -66,8 +66,10 @@ ACTIVE_LEVELS = ("LowActive", "HighActive")
 
 def region_fingers(hand: Any) -> dict[str, int | None]:
     """Glove region -> fingertip index (None: palm / no finger) through ``hand.regions``."""
+    from pbd.sensing.regions import RegionMap
+
     model = hand.model
-    out: dict[str, int | None] = {}
+    out: dict[str, int | None] = RegionMap()  # looked up with the glove's own spellings
     for region, link in hand.regions.items():
         joint = int(model.frames[int(model.getFrameId(link))].parentJoint) - 1
         finger = None
