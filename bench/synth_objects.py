@@ -23,11 +23,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from object_layouts import box_layout, cylinder_layout, prism_layout, random_rotation  # noqa: E402
+from object_layouts import box_layout, cylinder_layout, prism_layout, random_rotation
 
-from pbd.features.cfi import log_cfi  # noqa: E402
-from pbd.segmentation import EMSegmenter, evaluate_labels  # noqa: E402
-from pbd.synth import screw_task, writing_task  # noqa: E402
+from pbd.features.cfi import log_cfi
+from pbd.segmentation import EMSegmenter, evaluate_labels
+from pbd.synth import screw_task, writing_task
 
 ROT = {"clockwise": "rotation", "counterclockwise": "rotation"}
 
@@ -41,14 +41,32 @@ def family(n: int, seed: int):
         noise = {"pos_noise": 0.0003, "angle_noise": math.radians(1.0)}
         if kind in ("square", "hexagon", "octagon"):
             nf = {"square": 4, "hexagon": 6, "octagon": 8}[kind]
-            lay = prism_layout(nf, float(rng.uniform(0.012, 0.025)), pads, rng=rng, pitch=float(rng.uniform(0.012, 0.02)),
-                               rot=rot, shift=shift, name=f"{kind}{i}", **noise)
+            lay = prism_layout(
+                nf,
+                float(rng.uniform(0.012, 0.025)),
+                pads,
+                rng=rng,
+                pitch=float(rng.uniform(0.012, 0.02)),
+                rot=rot,
+                shift=shift,
+                name=f"{kind}{i}",
+                **noise,
+            )
         elif kind == "box":
             dims = np.array([rng.uniform(0.025, 0.05), rng.uniform(0.035, 0.06), rng.uniform(0.12, 0.2)])
             lay = box_layout(dims, pads, rng=rng, rot=rot, shift=shift, name=f"box{i}", **noise)
         else:
-            lay = cylinder_layout(float(rng.uniform(0.012, 0.025)), float(rng.uniform(0.12, 0.2)), pads, rng=rng,
-                                  columns=int(rng.choice([6, 8, 12])), rot=rot, shift=shift, name=f"cyl{i}", **noise)
+            lay = cylinder_layout(
+                float(rng.uniform(0.012, 0.025)),
+                float(rng.uniform(0.12, 0.2)),
+                pads,
+                rng=rng,
+                columns=int(rng.choice([6, 8, 12])),
+                rot=rot,
+                shift=shift,
+                name=f"cyl{i}",
+                **noise,
+            )
         yield lay, float(rng.choice([33.0, 50.0, 100.0]))
 
 
@@ -62,7 +80,9 @@ def main() -> None:
         subject = args.seed + i
         log = screw_task(subject, layout=lay, rate=rate)
         m = EMSegmenter(n_primitives=2).fit_log(log)
-        acc2.append(evaluate_labels(m.labels_, log.labels, log.time, label_map=ROT, ignore=("approach", "release"))["accuracy"])
+        acc2.append(
+            evaluate_labels(m.labels_, log.labels, log.time, label_map=ROT, ignore=("approach", "release"))["accuracy"]
+        )
         sig = log_cfi(log)[:, 0]
         lab = np.asarray(log.labels)
         rot = np.isin(lab, ["clockwise", "counterclockwise"])
@@ -71,9 +91,11 @@ def main() -> None:
         m8 = EMSegmenter(n_primitives=8).fit_log(w)
         acc8.append(evaluate_labels(m8.labels_, w.labels, w.time)["accuracy"])
         print(f"# {lay.name} {lay.n_sensors} pads {rate:g} Hz: k2={acc2[-1]:.3f} grip={grip[-1]:.2f} k8={acc8[-1]:.3f}")
-    print(f"objects={len(acc2)} screw_k2_accuracy_median={np.median(acc2):.3f} screw_k2_accuracy_min={min(acc2):.3f} "
-          f"screw_grip_ratio_min={min(grip):.2f} writing_k8_accuracy_median={np.median(acc8):.3f} "
-          f"writing_k8_accuracy_min={min(acc8):.3f} seconds={time.perf_counter() - t0:.1f}")
+    print(
+        f"objects={len(acc2)} screw_k2_accuracy_median={np.median(acc2):.3f} screw_k2_accuracy_min={min(acc2):.3f} "
+        f"screw_grip_ratio_min={min(grip):.2f} writing_k8_accuracy_median={np.median(acc8):.3f} "
+        f"writing_k8_accuracy_min={min(acc8):.3f} seconds={time.perf_counter() - t0:.1f}"
+    )
 
 
 if __name__ == "__main__":

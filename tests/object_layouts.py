@@ -35,8 +35,21 @@ def _finish(name, pos, nrm, rng, rot, shift, pos_noise, angle_noise, prefix="s")
     )
 
 
-def prism_layout(n_faces, apothem, n_pads, *, rng, pitch=None, lateral_cols=1, rot=None, shift=None,
-                 pos_noise=0.0, angle_noise=0.0, name="gen-prism", prefix="s"):
+def prism_layout(
+    n_faces,
+    apothem,
+    n_pads,
+    *,
+    rng,
+    pitch=None,
+    lateral_cols=1,
+    rot=None,
+    shift=None,
+    pos_noise=0.0,
+    angle_noise=0.0,
+    name="gen-prism",
+    prefix="s",
+):
     """Pads in columns on each of the n side faces of a regular prism (face k normal at 2πk/n)."""
     per_face = max(1, n_pads // (n_faces * lateral_cols))
     side = 2 * apothem * math.tan(math.pi / n_faces)
@@ -60,7 +73,12 @@ def prism_layout(n_faces, apothem, n_pads, *, rng, pitch=None, lateral_cols=1, r
 def box_layout(dims, n_pads, *, rng, rot=None, shift=None, pos_noise=0.0, angle_noise=0.0, ends=False, name="gen-box"):
     """Pads on the 4 side faces (+ the 2 ends) of a box of side lengths dims (x, y, z)."""
     hx, hy, hz = 0.5 * np.asarray(dims)
-    faces = [([1, 0, 0], hx, (hy, hz)), ([0, 1, 0], hy, (hx, hz)), ([-1, 0, 0], hx, (hy, hz)), ([0, -1, 0], hy, (hx, hz))]
+    faces = [
+        ([1, 0, 0], hx, (hy, hz)),
+        ([0, 1, 0], hy, (hx, hz)),
+        ([-1, 0, 0], hx, (hy, hz)),
+        ([0, -1, 0], hy, (hx, hz)),
+    ]
     if ends:
         faces += [([0, 0, 1], hz, (hx, hy)), ([0, 0, -1], hz, (hx, hy))]
     per = max(1, n_pads // len(faces))
@@ -77,8 +95,7 @@ def box_layout(dims, n_pads, *, rng, rot=None, shift=None, pos_noise=0.0, angle_
             for j in range(cols):
                 a = (j - 0.5 * (cols - 1)) * 0.6 * min(ha, hb)
                 b = (i - 0.5 * (rows - 1)) * (1.6 * max(ha, hb) / max(rows, 1))
-                pu, pv = (a, b) if abs(np.dot(v, [0, 0, 1])) > 0.5 or not ends else (a, b)
-                p = d * n + pu * u + pv * v
+                p = d * n + a * u + b * v
                 p = np.clip(p, -np.array([hx, hy, hz]), np.array([hx, hy, hz]))
                 pos.append(p)
                 nrm.append(n)
@@ -87,8 +104,20 @@ def box_layout(dims, n_pads, *, rng, rot=None, shift=None, pos_noise=0.0, angle_
     return _finish(name, np.array(pos), np.array(nrm), rng, rot, shift, pos_noise, angle_noise)
 
 
-def cylinder_layout(radius, height, n_pads, *, rng, columns=12, rot=None, shift=None, pos_noise=0.0,
-                    angle_noise=0.0, helix=False, name="gen-cyl"):
+def cylinder_layout(
+    radius,
+    height,
+    n_pads,
+    *,
+    rng,
+    columns=12,
+    rot=None,
+    shift=None,
+    pos_noise=0.0,
+    angle_noise=0.0,
+    helix=False,
+    name="gen-cyl",
+):
     """Pads on the side of a cylinder: ``columns`` azimuths x rows (or a helix: every pad its own azimuth)."""
     rows = max(1, n_pads // columns)
     pos, nrm = [], []

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
 import pytest
 
 from pbd.errors import ConfigError, LayoutError
+from pbd.logs.demo_log import DemoLog
 from pbd.objects import sensor_mount
 from pbd.sensing import SensorLayout, tekscan_grip_glove
 from pbd.sensing.regions import HAND_REGIONS, canonical_region
@@ -95,8 +95,14 @@ def test_pipeline_round_trip_on_a_glove_of_another_make(tmp_path) -> None:
     demo = _relabel(TASKS["mug-displacement"](seed=1), lay)
     assert demo.rate == pytest.approx(100.0)
     logs.save(demo, tmp_path / "demo.h5")
-    s = run_pipeline(tmp_path / "demo.h5", method="tactile", model=tmp_path / "model.json", out_dir=tmp_path / "out",
-                     progress=False, held_object="mug")
+    s = run_pipeline(
+        tmp_path / "demo.h5",
+        method="tactile",
+        model=tmp_path / "model.json",
+        out_dir=tmp_path / "out",
+        progress=False,
+        held_object="mug",
+    )
     assert s["fixture"] == "free"
     assert s["fallbacks"] == 0 and s["nonfinite_torques"] == 0
     assert s["force_rms_rel_steady"] <= 0.02

@@ -54,14 +54,17 @@ def test_regular_prism_closed_forms() -> None:
         np.testing.assert_allclose(q.volume, n * a**2 * math.tan(math.pi / n) * 0.1)  # area = n a^2 tan(pi/n)
         pt, nr = q.surface_point(0.3 + 2 * math.pi * 2 / n, 0.01)  # along face 2's normal
         np.testing.assert_allclose(np.dot(pt, nr), a, atol=1e-12)
-        np.testing.assert_allclose(nr, [math.cos(0.3 + 4 * math.pi / n), math.sin(0.3 + 4 * math.pi / n), 0], atol=1e-12)
+        np.testing.assert_allclose(
+            nr, [math.cos(0.3 + 4 * math.pi / n), math.sin(0.3 + 4 * math.pi / n), 0], atol=1e-12
+        )
 
 
 def test_cylinder_closed_forms_and_pose() -> None:
     rot = random_rotation(np.random.default_rng(3))
     c = Cylinder(radius=0.03, height=0.1, mass=0.5, centre=[0.1, -0.2, 0.3], rotation=rot)
     np.testing.assert_allclose(
-        np.linalg.eigvalsh(c.inertia), sorted([0.5 * 0.5 * 0.03**2, 0.5 * (3 * 0.03**2 + 0.01) / 12] * 1 + [0.5 * (3 * 0.03**2 + 0.01) / 12])
+        np.linalg.eigvalsh(c.inertia),
+        sorted([0.5 * 0.5 * 0.03**2, 0.5 * (3 * 0.03**2 + 0.01) / 12] * 1 + [0.5 * (3 * 0.03**2 + 0.01) / 12]),
     )
     p = c.centre + rot @ [0.08, 0.0, 0.02]
     q, n = c.closest_point(p)
@@ -90,7 +93,9 @@ def _cases(seed: int, n: int):
         noise = {"pos_noise": rng.uniform(0, 0.0005), "angle_noise": math.radians(rng.uniform(0, 2.5))}
         if kind == "prism":
             nf, a = int(rng.choice([3, 4, 5, 6, 8])), float(rng.uniform(0.012, 0.025))
-            lay = prism_layout(nf, a, n_pads, rng=rng, rot=rot, shift=shift, lateral_cols=int(rng.integers(1, 3)), **noise)
+            lay = prism_layout(
+                nf, a, n_pads, rng=rng, rot=rot, shift=shift, lateral_cols=int(rng.integers(1, 3)), **noise
+            )
             yield kind, lay, {"n_faces": nf, "apothem": a}, rot
         elif kind.startswith("box"):
             dims = rng.uniform(0.03, 0.12, 3)
@@ -100,7 +105,9 @@ def _cases(seed: int, n: int):
         else:
             r, h = float(rng.uniform(0.015, 0.04)), float(rng.uniform(0.08, 0.2))
             cols = int(rng.choice([6, 8, 12]))
-            lay = cylinder_layout(r, h, n_pads, rng=rng, columns=cols, rot=rot, shift=shift, helix=bool(rng.integers(2)), **noise)
+            lay = cylinder_layout(
+                r, h, n_pads, rng=rng, columns=cols, rot=rot, shift=shift, helix=bool(rng.integers(2)), **noise
+            )
             yield kind, lay, {"radius": r}, rot
 
 
@@ -165,7 +172,10 @@ def test_mesh_object_from_a_file_relative_to_the_layout(tmp_path) -> None:
     layout = {
         "name": "ball",
         "object": {"kind": "mesh", "file": "meshes/ball.stl", "scale": 0.001, "mass": 0.1},
-        "sensors": [{"name": f"b{i}", "position": p.tolist(), "normal": n.tolist()} for i, (p, n) in enumerate(zip(pos, d))],
+        "sensors": [
+            {"name": f"b{i}", "position": p.tolist(), "normal": n.tolist()}
+            for i, (p, n) in enumerate(zip(pos, d, strict=True))
+        ],
     }
     (tmp_path / "ball.json").write_text(json.dumps(layout))
     lay = SensorLayout.load_json(tmp_path / "ball.json")
@@ -236,7 +246,7 @@ def test_sensor_mount_from_regions_and_explicit_keys() -> None:
     assert sensor_mount(matsuo_prism()) == "object"
     d["sensors"][0]["region"] = "palm_thenar"
     d["sensors"][1]["region"] = "knuckle"
-    with pytest.raises(LayoutError, match="knuckle.*valid regions"):
+    with pytest.raises(LayoutError, match=r"knuckle.*valid regions"):
         sensor_mount(SensorLayout.from_dict(d))
     assert is_hand_mounted(SensorLayout.from_dict(d))
     d2 = matsuo_prism().to_dict()

@@ -149,7 +149,6 @@ def test_unknown_posture_joint(tmp_path) -> None:
 @pytest.mark.parametrize("name", HANDS)
 def test_every_glove_region_mapped(name: str) -> None:
     from pbd.robot import FARIA_REGIONS
-
     from pbd.sensing.regions import HAND_REGIONS, PALM_AREAS
 
     hand = load_hand(name)

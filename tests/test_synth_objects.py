@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
-from synth_objects import family  # noqa: E402
+from synth_objects import family
 
 from pbd import logs
 from pbd.cli import main
@@ -69,8 +69,25 @@ def test_cli_synth_with_a_layout_file(tmp_path, capsys) -> None:
     layout, _ = FAMILY[2]
     layout.save_json(tmp_path / "oct.json")
     out = tmp_path / "oct.h5"
-    assert main(["synth", "screw", "--layout", str(tmp_path / "oct.json"), "--rate", "66", "--seed", "7",
-                 "--duration-scale", "0.3", "-o", str(out)]) == 0
+    assert (
+        main(
+            [
+                "synth",
+                "screw",
+                "--layout",
+                str(tmp_path / "oct.json"),
+                "--rate",
+                "66",
+                "--seed",
+                "7",
+                "--duration-scale",
+                "0.3",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     log = logs.load(out)
     assert log.rate == 66.0 and log.layout.names == layout.names
     tekscan_grip_glove().save_json(tmp_path / "glove.json")

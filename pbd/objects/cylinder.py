@@ -81,8 +81,11 @@ class Cylinder(ObjectShape):
         caps = [np.column_stack([rc, np.full(len(p), s * h)]) for s in (-1.0, 1.0)]
         cands = np.stack([side, *caps])  # (3, K, 3)
         normals = np.stack(
-            [np.column_stack([u, np.zeros(len(p))]), np.tile([0.0, 0.0, -1.0], (len(p), 1)),
-             np.tile([0.0, 0.0, 1.0], (len(p), 1))]
+            [
+                np.column_stack([u, np.zeros(len(p))]),
+                np.tile([0.0, 0.0, -1.0], (len(p), 1)),
+                np.tile([0.0, 0.0, 1.0], (len(p), 1)),
+            ]
         )
         d = np.linalg.norm(cands - p[None], axis=2)
         j = np.argmin(d, axis=0)
@@ -90,7 +93,7 @@ class Cylinder(ObjectShape):
         return cands[j, rows], normals[j, rows]
 
     def surface_of(self, p: NDArray[np.float64]) -> list[str]:
-        """"side", "bottom" or "top" for each layout-frame point (K, 3) (the surface nearest to it)."""
+        """ "side", "bottom" or "top" for each layout-frame point (K, 3) (the surface nearest to it)."""
         _, n = self._closest_local(self.to_local(np.asarray(p).reshape(-1, 3)))
         return ["bottom" if nz < -0.5 else "top" if nz > 0.5 else "side" for nz in n[:, 2]]
 

@@ -44,7 +44,9 @@ def convex_hull(points: ArrayLike, *, name: str = "object", mass: float | None =
     try:
         hull = ConvexHull(local)
     except QhullError as exc:
-        raise LayoutError(f"object {name!r}: the convex hull of its points failed: {str(exc).splitlines()[0]}") from None
+        raise LayoutError(
+            f"object {name!r}: the convex hull of its points failed: {str(exc).splitlines()[0]}"
+        ) from None
     used = np.unique(hull.simplices)
     remap = -np.ones(len(local), dtype=np.int64)
     remap[used] = np.arange(len(used))

@@ -65,7 +65,7 @@ DEFAULT_PAD_RADIUS = 0.00475
 
 
 def pad_radius(layout: Any) -> float:
-    """Pad radius [m]: the layout object's ``pad_diameter`` / 2, else 4.75 mm, at most 0.45 x the nearest pad spacing."""
+    """Pad radius [m]: the layout object's ``pad_diameter`` / 2, else 4.75 mm (at most 0.45 x the pad spacing)."""
     obj = getattr(layout, "object", None) or {}
     if "pad_diameter" in obj:
         return 0.5 * float(obj["pad_diameter"])
@@ -121,7 +121,9 @@ def _axial_extent(z_side: NDArray[np.float64], caps: dict[int, float], r_pad: fl
     return float(lo), float(hi)
 
 
-def _split_about(axis: NDArray[np.float64], normals: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.intp]] | None:
+def _split_about(
+    axis: NDArray[np.float64], normals: NDArray[np.float64]
+) -> tuple[NDArray[np.bool_], NDArray[np.intp]] | None:
     """Side pads (normal ⟂ axis) and cap pads' sign (-1, 0, +1); None if some normal is neither."""
     c = normals @ axis
     side = np.abs(c) < math.sin(ANGLE_TOL)
@@ -142,8 +144,9 @@ def _cap_heights(local: NDArray[np.float64], cap: NDArray[np.intp]) -> dict[int,
     return caps
 
 
-def _prism_about(axis: NDArray[np.float64], pos: NDArray[np.float64], nrm: NDArray[np.float64], r_pad: float,
-                 name: str) -> tuple[ObjectShape, bool] | None:
+def _prism_about(
+    axis: NDArray[np.float64], pos: NDArray[np.float64], nrm: NDArray[np.float64], r_pad: float, name: str
+) -> tuple[ObjectShape, bool] | None:
     """(prism or box, single_column) about ``axis`` or None; single_column: one centred pad line per face."""
     split = _split_about(axis, nrm)
     if split is None:
@@ -197,8 +200,10 @@ def _prism_about(axis: NDArray[np.float64], pos: NDArray[np.float64], nrm: NDArr
     c2, apothem = sol[:2], float(sol[2])
     regular = bool(np.max(np.abs(m_s @ c2 + apothem - d_s)) < POSITION_TOL and np.ptp(steps) < ANGLE_TOL)
     centre_of = lambda c: origin + rot[:, :2] @ c + rot[:, 2] * 0.5 * (lo + hi)  # noqa: E731
-    if k == 4 and np.all(np.abs(np.abs(m_s @ m_s.T) - np.array(
-            [[1, 0, 1, 0], [0, 1, 0, 1], [1, 0, 1, 0], [0, 1, 0, 1]])) < math.sin(ANGLE_TOL)):
+    if k == 4 and np.all(
+        np.abs(np.abs(m_s @ m_s.T) - np.array([[1, 0, 1, 0], [0, 1, 0, 1], [1, 0, 1, 0], [0, 1, 0, 1]]))
+        < math.sin(ANGLE_TOL)
+    ):
         widths = (d_s[0] + d_s[2], d_s[1] + d_s[3])
         if not (regular and abs(widths[0] - widths[1]) < POSITION_TOL):
             cx = 0.5 * (d_s[0] - d_s[2]) * m_s[0] + 0.5 * (d_s[1] - d_s[3]) * m_s[1]
@@ -212,11 +217,14 @@ def _prism_about(axis: NDArray[np.float64], pos: NDArray[np.float64], nrm: NDArr
         prism = ConvexPrism.regular(k, apothem, height, phase=phase, centre=centre_of(c2), rotation=rot, name=name)
         return prism, single
     centroid = poly.mean(axis=0)
-    return ConvexPrism(polygon=poly - centroid, height=height, centre=centre_of(centroid), rotation=rot, name=name), single
+    return ConvexPrism(
+        polygon=poly - centroid, height=height, centre=centre_of(centroid), rotation=rot, name=name
+    ), single
 
 
-def _cylinder_about(axis: NDArray[np.float64], pos: NDArray[np.float64], nrm: NDArray[np.float64], r_pad: float,
-                    name: str) -> Cylinder | None:
+def _cylinder_about(
+    axis: NDArray[np.float64], pos: NDArray[np.float64], nrm: NDArray[np.float64], r_pad: float, name: str
+) -> Cylinder | None:
     split = _split_about(axis, nrm)
     if split is None:
         return None
@@ -254,7 +262,7 @@ def _cylinder_about(axis: NDArray[np.float64], pos: NDArray[np.float64], nrm: ND
 
 
 def _axis_candidates(nrm: NDArray[np.float64]) -> list[NDArray[np.float64]]:
-    w, v = np.linalg.eigh(nrm.T @ nrm)
+    _w, v = np.linalg.eigh(nrm.T @ nrm)
     out = [v[:, 0]]
     labels = _cluster_directions(nrm, ANGLE_TOL)
     means = np.array([nrm[labels == k].mean(axis=0) for k in range(labels.max() + 1)])
@@ -269,8 +277,13 @@ def _axis_candidates(nrm: NDArray[np.float64]) -> list[NDArray[np.float64]]:
     return out
 
 
-def pads_off_surface(shape: ObjectShape, positions: NDArray[np.float64], normals: NDArray[np.float64],
-                     pos_tol: float = POSITION_TOL, normal_tol: float = NORMAL_TOL) -> NDArray[np.bool_]:
+def pads_off_surface(
+    shape: ObjectShape,
+    positions: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    pos_tol: float = POSITION_TOL,
+    normal_tol: float = NORMAL_TOL,
+) -> NDArray[np.bool_]:
     """(N,) True for each pad not on the surface: farther than ``pos_tol`` from every surface patch whose
     normal is within ``normal_tol`` of the pad's (the pad can sit on an edge or a vertex of a polytope)."""
     pos = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
@@ -358,7 +371,11 @@ def infer_object(layout: Any, *, pad_thickness: float = 0.0, name: str | None = 
             fits.append(cyl if (cyl is not None and many and not off_c.any()) else prism[0])
         elif cyl is not None and not off_c.any():
             fits.append(cyl)
-        partial += [(sh[0] if isinstance(sh, tuple) else sh, off) for sh, off in ((prism, off_p), (cyl, off_c)) if sh is not None]
+        partial += [
+            (sh[0] if isinstance(sh, tuple) else sh, off)
+            for sh, off in ((prism, off_p), (cyl, off_c))
+            if sh is not None
+        ]
     if not fits and partial:  # a recognised shape with a few pads off it: name them
         shape, off = min(partial, key=lambda t: int(t[1].sum()))
         if off.sum() <= max(1, 0.1 * len(pos)):
@@ -370,7 +387,9 @@ def infer_object(layout: Any, *, pad_thickness: float = 0.0, name: str | None = 
         hull = convex_hull(pos - pad_thickness * nrm, name=name)
         off = pads_off_surface(hull, pos - pad_thickness * nrm, nrm)
         if off.any():
-            _raise_off(layout, hull, off, "the convex hull of the pads (the object is not convex, or normals are wrong)")
+            _raise_off(
+                layout, hull, off, "the convex hull of the pads (the object is not convex, or normals are wrong)"
+            )
         best = hull
     best.pads = label_pads(best, layout.names, pos)
     return best

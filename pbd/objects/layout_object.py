@@ -21,7 +21,6 @@ A layout loaded from a file reads a mesh file once and keeps its vertices and fa
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,9 +30,10 @@ from pbd.objects.box import Box
 from pbd.objects.cylinder import Cylinder
 from pbd.objects.hull import convex_hull
 from pbd.objects.inference import infer_object, label_pads, pads_off_surface
-from pbd.objects.mesh import MeshShape, read_mesh
+from pbd.objects.mesh import MeshShape
 from pbd.objects.prism import ConvexPrism
 from pbd.objects.shape import ObjectShape, frame_from_axis
+from pbd.sensing.mesh_file import embed_mesh
 
 __all__ = ["OBJECT_KINDS", "embed_mesh", "object_from_dict", "object_of_layout"]
 
@@ -72,21 +72,6 @@ def _pose(obj: dict[str, Any], where: str) -> dict[str, Any]:
     axis = _vec(obj, "axis", where, [0.0, 0.0, 1.0])
     x_axis = _vec(obj, "x_axis", where, None)
     return {"centre": centre, "rotation": frame_from_axis(axis, x_axis)}
-
-
-def embed_mesh(obj: dict[str, Any], base_dir: Path, where: str) -> dict[str, Any]:
-    """A copy of a ``mesh`` object entry with the file's vertices and faces inline (path relative to ``base_dir``)."""
-    if obj.get("kind") != "mesh" or "vertices" in obj or "file" not in obj:
-        return obj
-    path = Path(str(obj["file"]))
-    if not path.is_absolute():
-        path = base_dir / path
-    scale = _num(obj, "scale", where, 1.0)
-    try:
-        v, f = read_mesh(path, scale=scale)
-    except LayoutError as exc:
-        raise LayoutError(f"{where}: object mesh: {exc}") from None
-    return {**obj, "vertices": v.tolist(), "faces": f.tolist(), "scale": 1.0, "file_scale": scale}
 
 
 def object_from_dict(obj: dict[str, Any], layout: Any = None, *, where: str = "layout") -> ObjectShape:
@@ -145,7 +130,9 @@ def object_from_dict(obj: dict[str, Any], layout: Any = None, *, where: str = "l
             v = np.asarray(obj["vertices"], dtype=np.float64) * float(obj.get("scale", 1.0))
             f = np.asarray(obj["faces"], dtype=np.int64)
         except (KeyError, TypeError, ValueError):
-            raise LayoutError(f"{where}: object mesh needs vertices [[x, y, z], ...] and faces [[i, j, k], ...]") from None
+            raise LayoutError(
+                f"{where}: object mesh needs vertices [[x, y, z], ...] and faces [[i, j, k], ...]"
+            ) from None
         if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3 or f.min() < 0 or f.max() >= len(v):
             raise LayoutError(f"{where}: object mesh vertices must be (V, 3) and faces (F, 3) indices into them")
         return MeshShape(vertices=v, faces=f, file=obj.get("file"), **common)
@@ -175,7 +162,7 @@ def object_of_layout(layout: Any, *, check: bool = True) -> ObjectShape:
             bad = [layout.names[i] for i in np.flatnonzero(off)]
             raise LayoutError(
                 f"{where}: {len(bad)} pad(s) are not on the surface of its object ({shape.describe()}): "
-                f"{', '.join(map(repr, bad[:8]))}{' ...' if len(bad) > 8 else ''}; fix their position/normal or the object"
+                f"{', '.join(map(repr, bad[:8]))}{' ...' if len(bad) > 8 else ''}; fix them or the object"
             )
     shape.pads = label_pads(shape, layout.names, pos)
     return shape

@@ -7,20 +7,14 @@ trimesh (a dependency); a path in a layout's ``object`` is relative to the layou
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
-
-import numpy as np
-from numpy.typing import NDArray
 
 from pbd.errors import LayoutError
 from pbd.objects.polytope import Polytope
+from pbd.sensing.mesh_file import MESH_SUFFIXES, read_mesh
 
 __all__ = ["MESH_SUFFIXES", "MeshShape", "read_mesh"]
-
-MESH_SUFFIXES = (".stl", ".obj")
 
 
 @dataclass(eq=False, repr=False)
@@ -47,23 +41,3 @@ class MeshShape(Polytope):
         if self.file is not None:
             d["file"] = self.file
         return d
-
-
-def read_mesh(path: str | os.PathLike[str], *, scale: float = 1.0) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """Vertices (V, 3) [m] (file units x ``scale``) and faces (F, 3) of an STL or OBJ file."""
-    p = Path(path)
-    if p.suffix.lower() not in MESH_SUFFIXES:
-        raise LayoutError(f"{p}: mesh files must be {' or '.join(MESH_SUFFIXES)}, got {p.suffix!r}")
-    if not p.is_file():
-        raise LayoutError(f"{p}: mesh file not found (a relative path is relative to the layout file)")
-    import trimesh
-
-    try:
-        mesh = trimesh.load(p, force="mesh", process=True)
-    except Exception as exc:  # trimesh raises many kinds
-        raise LayoutError(f"{p}: cannot read the mesh: {exc}") from None
-    v = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64) * float(scale)
-    f = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
-    if len(f) < 4 or not np.all(np.isfinite(v)):
-        raise LayoutError(f"{p}: the mesh has {len(f)} triangles (finite vertices needed, >= 4 triangles)")
-    return v, f

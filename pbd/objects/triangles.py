@@ -120,7 +120,9 @@ def mesh_mass_properties(
     com = (vol[:, None] * (a + b + c) / 4.0).sum(axis=0) / volume
     s = a + b + c
     second = (vol[:, None, None] / 20.0) * (
-        np.einsum("ni,nj->nij", a, a) + np.einsum("ni,nj->nij", b, b) + np.einsum("ni,nj->nij", c, c)
+        np.einsum("ni,nj->nij", a, a)
+        + np.einsum("ni,nj->nij", b, b)
+        + np.einsum("ni,nj->nij", c, c)
         + np.einsum("ni,nj->nij", s, s)
     )
     cov = second.sum(axis=0) / volume - np.outer(com, com)  # ∫ x xᵀ dm / m about the com

@@ -54,7 +54,6 @@ __all__ = [
 ]
 
 
-
 def robots_dir() -> Path:
     """The folder with the robot TOML files (:func:`pbd.resources.robots_dir`)."""
     return _robots_dir()
@@ -240,9 +239,7 @@ def parse_robot_config(path: Path) -> RobotConfig:
         raise ConfigError(f"{where} [regions]: expected a table glove region -> link name")
     unknown = sorted(r for r in regions if canonical_region(r) is None)
     if unknown:
-        raise ConfigError(
-            f"{where} [regions]: unknown hand regions {unknown}; valid regions: {vocabulary_text()}"
-        )
+        raise ConfigError(f"{where} [regions]: unknown hand regions {unknown}; valid regions: {vocabulary_text()}")
     scene = raw.get("scene", {})
     swhere = f"{where} [scene]"
     return RobotConfig(

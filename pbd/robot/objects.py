@@ -248,18 +248,36 @@ def add_prism_replica(
     )
 
 
-def _add_pads(spec: mujoco.MjSpec, body: mujoco.MjsBody, layout: SensorLayout, pad_r: float) -> tuple[list[str], list[str]]:
+def _add_pads(
+    spec: mujoco.MjSpec, body: mujoco.MjsBody, layout: SensorLayout, pad_r: float
+) -> tuple[list[str], list[str]]:
     """One sensing site (cylinder along the outward normal), visual disc and touch sensor per sensor."""
     sites, sensors = [], []
     for i, name in enumerate(layout.names):
         p = np.asarray(layout.positions[i], dtype=np.float64)
         pad_quat = list(_quat_z_to(np.asarray(layout.normals[i], dtype=np.float64)))
         site = f"pad_{name}"
-        body.add_site(name=site, type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[pad_r, PAD_SITE_HALF_HEIGHT, 0.0],
-                      pos=list(p), quat=pad_quat, rgba=[0.15, 0.15, 0.15, 0.3], group=4)
-        body.add_geom(name=f"padvis_{name}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[pad_r, 0.0003, 0.0],
-                      pos=list(p), quat=pad_quat, contype=0, conaffinity=0, density=0.0,
-                      rgba=[0.12, 0.12, 0.12, 1.0], group=2)
+        body.add_site(
+            name=site,
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[pad_r, PAD_SITE_HALF_HEIGHT, 0.0],
+            pos=list(p),
+            quat=pad_quat,
+            rgba=[0.15, 0.15, 0.15, 0.3],
+            group=4,
+        )
+        body.add_geom(
+            name=f"padvis_{name}",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[pad_r, 0.0003, 0.0],
+            pos=list(p),
+            quat=pad_quat,
+            contype=0,
+            conaffinity=0,
+            density=0.0,
+            rgba=[0.12, 0.12, 0.12, 1.0],
+            group=2,
+        )
         sensor = f"touch_{name}"
         spec.add_sensor(name=sensor, type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site)
         sites.append(site)
@@ -288,9 +306,14 @@ def _collision_geoms(spec: mujoco.MjSpec, body: mujoco.MjsBody, shape: object, c
             mid = 0.5 * (a + b) - 0.5 * _FACE_THICKNESS * n2
             frame = rot @ np.column_stack([[n2[0], n2[1], 0.0], [-n2[1], n2[0], 0.0], [0.0, 0.0, 1.0]])
             name = f"object_face{k}"
-            body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
-                          size=[_FACE_THICKNESS / 2, np.linalg.norm(e) / 2, h / 2],
-                          pos=list(c + rot @ [mid[0], mid[1], 0.0]), quat=_mat_quat(frame), **hidden)
+            body.add_geom(
+                name=name,
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[_FACE_THICKNESS / 2, np.linalg.norm(e) / 2, h / 2],
+                pos=list(c + rot @ [mid[0], mid[1], 0.0]),
+                quat=_mat_quat(frame),
+                **hidden,
+            )
             names.append(name)
         for sign, end in ((-1.0, "bottom"), (1.0, "top")):
             z0 = sign * h / 2
@@ -302,9 +325,14 @@ def _collision_geoms(spec: mujoco.MjSpec, body: mujoco.MjsBody, shape: object, c
             body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh, **hidden)
             names.append(name)
     elif isinstance(shape, Cylinder):
-        body.add_geom(name="object_cylinder", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                      size=[shape.radius, shape.height / 2, 0.0], pos=list(shape.centre),
-                      quat=_mat_quat(shape.rotation), **hidden)
+        body.add_geom(
+            name="object_cylinder",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[shape.radius, shape.height / 2, 0.0],
+            pos=list(shape.centre),
+            quat=_mat_quat(shape.rotation),
+            **hidden,
+        )
         names.append("object_cylinder")
     else:  # hull or mesh: MuJoCo collides with the convex hull of the vertices
         v, _ = shape.triangles()  # type: ignore[attr-defined]
@@ -340,8 +368,17 @@ def add_object_replica(
     from pbd.objects import object_of_layout, pad_radius
 
     if shape is None and (layout.object or {}).get("kind") == "hexagonal_prism":
-        return add_prism_replica(spec, layout, pos=pos, quat=quat, fixture=fixture, hinge_damping=hinge_damping,
-                                 friction=friction, solref=solref, solimp=solimp)
+        return add_prism_replica(
+            spec,
+            layout,
+            pos=pos,
+            quat=quat,
+            fixture=fixture,
+            hinge_damping=hinge_damping,
+            friction=friction,
+            solref=solref,
+            solimp=solimp,
+        )
     if fixture not in FIXTURES:
         raise SceneError(f"unknown object fixture {fixture!r}; valid: {list(FIXTURES)}")
     if shape is None:
@@ -361,17 +398,31 @@ def add_object_replica(
         body.add_freejoint(name=joint_name)
     elif fixture == "hinge":
         joint_name = "object_hinge"
-        hinge = body.add_joint(name=joint_name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(shape.axis),  # type: ignore[attr-defined]
-                               pos=list(shape.centre))  # type: ignore[attr-defined]
+        hinge = body.add_joint(
+            name=joint_name,
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=list(shape.axis),  # type: ignore[attr-defined]
+            pos=list(shape.centre),
+        )  # type: ignore[attr-defined]
         hinge.damping = [hinge_damping, 0.0, 0.0]
     contact = dict(friction=list(friction), solref=list(solref), solimp=list(solimp), condim=4)
     geoms = _collision_geoms(spec, body, shape, contact)
     v, f = shape.triangles()  # type: ignore[attr-defined]
-    vis = spec.add_mesh(name="object_visual_mesh", uservert=list(np.asarray(v).reshape(-1)),
-                        userface=list(np.asarray(f).reshape(-1)))
+    vis = spec.add_mesh(
+        name="object_visual_mesh", uservert=list(np.asarray(v).reshape(-1)), userface=list(np.asarray(f).reshape(-1))
+    )
     vis.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL  # drawn only; a user's mesh may be open
-    body.add_geom(name="object_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="object_visual_mesh",
-                  contype=0, conaffinity=0, density=0.0, rgba=[0.78, 0.65, 0.32, 1.0], group=1)
+    body.add_geom(
+        name="object_visual",
+        type=mujoco.mjtGeom.mjGEOM_MESH,
+        meshname="object_visual_mesh",
+        contype=0,
+        conaffinity=0,
+        density=0.0,
+        rgba=[0.78, 0.65, 0.32, 1.0],
+        group=1,
+    )
     sites, sensors = _add_pads(spec, body, layout, pad_radius(layout))
-    return ObjectReplica(body=OBJECT_BODY, joint=joint_name, geoms=tuple(geoms), pad_sites=tuple(sites),
-                         pad_sensors=tuple(sensors))
+    return ObjectReplica(
+        body=OBJECT_BODY, joint=joint_name, geoms=tuple(geoms), pad_sites=tuple(sites), pad_sensors=tuple(sensors)
+    )

@@ -22,8 +22,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from pbd.errors import SceneError
-from pbd.robot.hand_model import HandModel, load_hand
 from pbd.objects import MugGeometry, handle_angle, is_hand_mounted
+from pbd.robot.hand_model import HandModel, load_hand
 from pbd.robot.mug import add_mug
 from pbd.robot.objects import FIXTURES, ObjectReplica, add_object_replica
 from pbd.robot.urdf import WORLD_LINK
@@ -442,9 +442,16 @@ def _add_world(spec: mujoco.MjSpec, hand: HandModel, floor: bool, target: NDArra
     spec.visual.global_.offheight = 960
 
 
-def _add_glove_mug(spec: mujoco.MjSpec, hand: HandModel, layout: SensorLayout, fixture: str,
-                   hinge_damping: float, settings: ContactSettings, floor: bool,
-                   pose: tuple[NDArray[np.float64], NDArray[np.float64]]) -> ObjectReplica:
+def _add_glove_mug(
+    spec: mujoco.MjSpec,
+    hand: HandModel,
+    layout: SensorLayout,
+    fixture: str,
+    hinge_damping: float,
+    settings: ContactSettings,
+    floor: bool,
+    pose: tuple[NDArray[np.float64], NDArray[np.float64]],
+) -> ObjectReplica:
     """The mug of the glove tasks (:mod:`pbd.robot.mug`), handle away from the fingertips and palm."""
     cfg = hand.config
     pos, quat = pose
@@ -479,7 +486,9 @@ def _mat_quat(rot: NDArray[np.float64]) -> NDArray[np.float64]:
     return q
 
 
-def default_object_pose(hand: HandModel, shape: object | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def default_object_pose(
+    hand: HandModel, shape: object | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """World pose (pos (3,) [m], quat wxyz (4,)) of the layout frame that puts ``shape``'s own frame
     (centre, axis) where the robot TOML's ``[scene] object_pos`` / ``object_rpy`` put the reference
     prism's. For the reference prism (centre at the layout origin, axis z) that is the TOML pose itself."""
@@ -493,7 +502,9 @@ def default_object_pose(hand: HandModel, shape: object | None = None) -> tuple[N
     return pos - rot_w @ c_local, _mat_quat(rot_w)
 
 
-def _palm_to_world(hand: HandModel, pose: tuple[ArrayLike, ArrayLike]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _palm_to_world(
+    hand: HandModel, pose: tuple[ArrayLike, ArrayLike]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     try:
         pos = np.asarray(pose[0], dtype=np.float64).reshape(3)
         quat = np.asarray(pose[1], dtype=np.float64).reshape(4)

@@ -336,7 +336,7 @@ class SensorLayout:
             p, "a pbd.layout/1 JSON file (write one with `pbd layout prism -o layout.json`)", error=LayoutError
         )
         if isinstance(d, dict) and isinstance(d.get("object"), dict) and d["object"].get("kind") == "mesh":
-            from pbd.objects.layout_object import embed_mesh  # a mesh file is read once, relative to the layout
+            from pbd.sensing.mesh_file import embed_mesh  # a mesh file is read once, relative to the layout
 
             d = {**d, "object": embed_mesh(d["object"], p.parent, str(p))}
         return cls.from_dict(d, where=str(p))

@@ -161,7 +161,7 @@ def screw_task(
     if int(repeats) != repeats or repeats < 1:
         raise ConfigError(f"synth task 'screw': repeats must be an integer >= 1, got {repeats!r}")
     repeats = int(repeats)
-    layout, rate = synth_layout(layout, rate, task='screw')
+    layout, rate = synth_layout(layout, rate, task="screw")
     st = streams(seed)
     subject = Subject.draw(seed, st.subject)
     if sensor is None:

@@ -183,7 +183,7 @@ def writing_task(
     """
     if not duration_scale > 0:
         raise ConfigError(f"duration_scale must be > 0, got {duration_scale!r}")
-    layout, rate = synth_layout(layout, rate, task='writing')
+    layout, rate = synth_layout(layout, rate, task="writing")
     st = streams(seed)
     subject = Subject.draw(seed, st.subject)
     if sensor is None:
