@@ -21,6 +21,7 @@ __all__ = ["COMMAND_MODULES", "build_parser", "cli_reference", "main"]
 COMMAND_MODULES = (
     "pbd.logs.commands",  # import, info
     "pbd.synth.commands",  # synth
+    "pbd.objects.commands",  # object
     "pbd.segmentation.commands",  # segment, train-tactile, evaluate-segmentation
     "pbd.robot.commands",  # render
     "pbd.control.commands",
