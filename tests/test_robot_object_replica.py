@@ -98,3 +98,24 @@ def test_scene_puts_any_object_where_the_toml_puts_the_prism_or_at_object_pose()
     assert moved.pad_readings().shape == (layout.n_sensors,)
     with pytest.raises(SceneError, match="object_pose"):
         build_scene("allegro_right", layout, object_pose=([0.0, 0.0], q))
+
+
+def test_hull_and_mesh_objects_get_a_convex_mesh_replica(tmp_path) -> None:
+    # pads on an irregular convex solid (a hull of random points): no prism, box or cylinder fits
+    from pbd.objects import convex_hull
+
+    rng = np.random.default_rng(4)
+    solid = convex_hull(rng.uniform(-0.03, 0.03, (14, 3)))
+    pts, nrm = solid.sample_surface(200, rng)
+    keep = []
+    for i in range(len(pts)):  # pads well inside a facet, 1 cm apart
+        if all(np.linalg.norm(pts[i] - pts[j]) > 0.01 for j in keep) and len(keep) < 45:
+            keep.append(i)
+    layout = SensorLayout(name="pebble", names=tuple(f"q{i}" for i in keep), positions=pts[keep], normals=nrm[keep])
+    shape = object_of_layout(layout)
+    assert shape.kind == "hull"
+    spec = mujoco.MjSpec()
+    replica = add_object_replica(spec, layout, pos=np.zeros(3), quat=np.array([1.0, 0, 0, 0]), fixture="free")
+    model = spec.compile()
+    assert replica.geoms == ("object_hull",) and model.body("object").mass[0] == pytest.approx(shape.mass_kg)
+    assert replica.joint == "object_free" and len(replica.pad_sensors) == len(keep)

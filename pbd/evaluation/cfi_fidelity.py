@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pbd.evaluation.windows import hold_windows
 from pbd.features import contact_force_index, log_cfi
-from pbd.robot.mug import cfi_frame
+from pbd.objects.mug import cfi_frame
 
 __all__ = ["cfi_fidelity", "cfi_relative_error", "fingertip_cfi", "quat_to_matrix"]
 
