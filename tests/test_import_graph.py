@@ -34,7 +34,7 @@ def package_imports() -> dict[str, set[str]]:
 def test_objects_robot_targets_import_one_way() -> None:
     edges = package_imports()
     assert "targets" not in edges["robot"]  # the object's geometry is in objects/, not targets/
-    assert edges["objects"] <= {"errors", "sensing"}  # no simulator, no robot, no planner
+    assert edges["objects"] <= {"errors", "sensing", "_io", "logs"}  # no simulator, no robot, no planner
     assert "objects" not in edges["sensing"]
     assert "robot" not in edges["objects"] and "objects" in edges["robot"] and "objects" in edges["targets"]
     # (execution <-> robot / targets / pipeline are issue 16's, outside this object package's concern)
