@@ -253,3 +253,17 @@ def test_sensor_mount_from_regions_and_explicit_keys() -> None:
     d2["object"] = {"mount": "wrist"}
     with pytest.raises(LayoutError, match="valid"):
         sensor_mount(SensorLayout.from_dict(d2))
+
+
+def test_closest_point_on_a_fine_mesh_equals_brute_force() -> None:
+    trimesh = pytest.importorskip("trimesh")
+    from pbd.objects import MeshShape
+    from pbd.objects.triangles import closest_on_triangles
+
+    m = trimesh.creation.icosphere(subdivisions=4, radius=0.04)  # 5120 triangles: the k-d tree path
+    shape = MeshShape(vertices=m.vertices, faces=m.faces, mass=0.1)
+    p = np.random.default_rng(1).normal(size=(40, 3)) * 0.05
+    q, _ = shape.closest_point(p)
+    brute, _, _ = closest_on_triangles(p, shape.vertices, shape.faces, chunk=4)
+    np.testing.assert_allclose(q, brute, atol=1e-15)
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 0.04, atol=2e-4)  # on the sphere (chordal error)

@@ -37,7 +37,7 @@ from pbd.objects.hull import convex_hull
 from pbd.objects.polytope import Polytope
 from pbd.objects.prism import ConvexPrism, polygon_from_lines
 from pbd.objects.shape import ObjectShape, frame_from_axis
-from pbd.objects.triangles import _closest_chunk, triangle_normals
+from pbd.objects.triangles import _closest_chunk, chunk_size, triangle_normals
 
 __all__ = [
     "ANGLE_TOL",
@@ -288,6 +288,9 @@ def pads_off_surface(
     normal is within ``normal_tol`` of the pad's (the pad can sit on an edge or a vertex of a polytope)."""
     pos = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     nrm = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+    if isinstance(shape, Polytope) and len(shape.faces) > 2000:  # a fine mesh: the nearest surface point
+        q, n = shape.closest_point(pos)
+        return (np.linalg.norm(pos - q, axis=1) > pos_tol) | (np.einsum("ij,ij->i", n, nrm) < math.cos(normal_tol))
     if isinstance(shape, Polytope):
         v, f = shape.vertices, shape.faces
         loc = shape.to_local(pos)
@@ -297,9 +300,10 @@ def pads_off_surface(
         from scipy.optimize import nnls
 
         off = np.ones(len(pos), dtype=bool)
-        for s in range(0, len(pos), 64):
-            q = _closest_chunk(loc[s : s + 64], a, b, c, b - a, c - a)
-            d = np.linalg.norm(q - loc[s : s + 64, None, :], axis=2)
+        step = chunk_size(len(f))
+        for s in range(0, len(pos), step):
+            q = _closest_chunk(loc[s : s + step], a, b, c, b - a, c - a)
+            d = np.linalg.norm(q - loc[s : s + step, None, :], axis=2)
             for i, row in enumerate(d):
                 near = tri_n[row < pos_tol]
                 if len(near) == 0:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["closest_on_triangles", "mesh_mass_properties", "sample_triangles", "triangle_normals"]
+__all__ = ["chunk_size", "closest_on_triangles", "mesh_mass_properties", "sample_triangles", "triangle_normals"]
 
 
 def triangle_normals(v: NDArray[np.float64], f: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -23,8 +23,13 @@ def triangle_normals(v: NDArray[np.float64], f: NDArray[np.int64]) -> tuple[NDAr
     return cr / np.maximum(norm, 1e-300)[:, None], 0.5 * norm
 
 
+def chunk_size(n_triangles: int, budget: int = 400_000) -> int:
+    """Query points per chunk so that a (chunk, F, 3) work array stays near ``budget`` elements."""
+    return max(1, budget // max(1, 3 * n_triangles))
+
+
 def closest_on_triangles(
-    p: NDArray[np.float64], v: NDArray[np.float64], f: NDArray[np.int64], chunk: int = 256
+    p: NDArray[np.float64], v: NDArray[np.float64], f: NDArray[np.int64], chunk: int | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64]]:
     """Closest point on the triangles to each point.
 
@@ -36,11 +41,14 @@ def closest_on_triangles(
     -------
     points : (K, 3) closest points; face : (K,) triangle index; dist : (K,) distance [m].
     """
+    if len(f) > _TREE_ABOVE and chunk is None:
+        return _closest_with_tree(p, v, f)
     a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
     ab, ac = b - a, c - a
     out_q = np.empty((len(p), 3))
     out_f = np.empty(len(p), dtype=np.intp)
     out_d = np.empty(len(p))
+    chunk = chunk or chunk_size(len(f))
     for s in range(0, len(p), chunk):
         q = _closest_chunk(p[s : s + chunk], a, b, c, ab, ac)  # (k, F, 3)
         d2 = np.sum((q - p[s : s + chunk, None, :]) ** 2, axis=2)
@@ -49,6 +57,34 @@ def closest_on_triangles(
         out_q[s : s + chunk] = q[rows, j]
         out_f[s : s + chunk] = j
         out_d[s : s + chunk] = np.sqrt(d2[rows, j])
+    return out_q, out_f, out_d
+
+
+_TREE_ABOVE = 2000
+"""Meshes with more triangles prefilter the candidates of each point with k-d trees."""
+
+
+def _closest_with_tree(
+    p: NDArray[np.float64], v: NDArray[np.float64], f: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64]]:
+    """Exact closest points on a large mesh: the nearest vertex bounds the distance from above, so
+    only triangles whose bounding sphere comes that near can hold the closest point."""
+    from scipy.spatial import cKDTree
+
+    tri = v[f]  # (F, 3, 3)
+    centre = tri.mean(axis=1)
+    radius = np.max(np.linalg.norm(tri - centre[:, None, :], axis=2), axis=1)
+    upper, _ = cKDTree(v).query(p)
+    tree = cKDTree(centre)
+    out_q = np.empty((len(p), 3))
+    out_f = np.empty(len(p), dtype=np.intp)
+    out_d = np.empty(len(p))
+    r_max = float(radius.max())
+    for i, (pt, ub) in enumerate(zip(p, upper, strict=True)):
+        cand = np.asarray(tree.query_ball_point(pt, ub + r_max + 1e-12), dtype=np.intp)
+        cand = cand[np.linalg.norm(centre[cand] - pt, axis=1) - radius[cand] <= ub + 1e-12]
+        q, j, d = closest_on_triangles(pt[None], v, f[cand], chunk=1)
+        out_q[i], out_f[i], out_d[i] = q[0], cand[j[0]], d[0]
     return out_q, out_f, out_d
 
 
