@@ -249,6 +249,13 @@ def test_sensor_mount_from_regions_and_explicit_keys() -> None:
     with pytest.raises(LayoutError, match=r"knuckle.*valid regions"):
         sensor_mount(SensorLayout.from_dict(d))
     assert is_hand_mounted(SensorLayout.from_dict(d))
+    # a glove whose object entry describes the held mug stays hand-mounted
+    d3 = tekscan_grip_glove().to_dict()
+    d3["object"] = {"kind": "mug", "radius": 0.035, "height": 0.1}
+    assert sensor_mount(SensorLayout.from_dict(d3)) == "hand"
+    from pbd.targets.demo_setup import DemoSetup
+
+    assert DemoSetup.of(SensorLayout.from_dict(d3)).shape.radius == 0.035
     d2 = matsuo_prism().to_dict()
     d2["object"] = {"mount": "wrist"}
     with pytest.raises(LayoutError, match="valid"):

@@ -3,12 +3,12 @@
 :func:`sensor_mount` decides, in order:
 
 1. the layout's ``object`` says so: ``"mount": "hand"`` or ``"object"``;
-2. ``object.kind = "tactile_glove"`` (our glove model's tag) -> hand; an object shape kind
-   (prism, box, cylinder, hull, mesh, ...) -> object;
+2. ``object.kind = "tactile_glove"`` (our glove model's tag) -> hand;
 3. the region names: every sensor has a region and at least half of the distinct names are hand
    regions of the vocabulary (:mod:`pbd.sensing.regions`) -> hand, and then every name must be one
-   (:func:`pbd.sensing.regions.check_hand_regions` lists the vocabulary otherwise);
-4. else object.
+   (:func:`pbd.sensing.regions.check_hand_regions` lists the vocabulary otherwise); a glove's
+   ``object`` entry of kind "mug"/"cylinder" then describes the held mug;
+4. else object (an ``object`` entry describes the instrumented object, or it is inferred).
 
 A hand-mounted layout's held object is ``object.held`` (a name of
 :data:`pbd.objects.mug.HELD_OBJECTS`, default ``"mug"``), or ``--object`` on the command line.
@@ -25,7 +25,6 @@ __all__ = ["MOUNTS", "held_object_name", "is_hand_mounted", "sensor_mount"]
 
 MOUNTS = ("object", "hand")
 _HAND_KINDS = ("tactile_glove", "glove")
-_SHAPE_KINDS = ("hexagonal_prism", "prism", "box", "cylinder", "mug", "hull", "mesh")
 
 
 def sensor_mount(layout: Any) -> str:
@@ -39,16 +38,13 @@ def sensor_mount(layout: Any) -> str:
         if mount == "hand":
             check_hand_regions(name, layout.regions)
         return str(mount)
-    kind = obj.get("kind")
-    if kind in _HAND_KINDS:
+    if obj.get("kind") in _HAND_KINDS:
         return "hand"
-    if kind in _SHAPE_KINDS:
-        return "object"
     regions = tuple(layout.regions)
     if regions and all(r is not None for r in regions):
         distinct = set(regions)
         known = sum(canonical_region(r) is not None for r in distinct)
-        if known and known >= 0.5 * len(distinct):
+        if known and known >= 0.5 * len(distinct):  # a glove (its object entry, if any, is the held mug)
             check_hand_regions(name, regions)
             return "hand"
     return "object"

@@ -40,9 +40,11 @@ class DemoSetup:
         mount = sensor_mount(layout)
         if mount == "hand":
             name = held_object_name(layout, held)
-            from pbd.objects.mug import HELD_OBJECTS
+            from pbd.objects.mug import HELD_OBJECTS, MugGeometry
 
-            return cls("hand", name, HELD_OBJECTS[name].cylinder())
+            obj = layout.object or {}
+            mug = MugGeometry.from_object(obj) if held is None and obj.get("kind") in ("mug", "cylinder") else None
+            return cls("hand", name, (mug or HELD_OBJECTS[name]).cylinder())
         if held is not None:
             raise ConfigError(
                 f"--object {held!r}: the sensors of layout {layout.name!r} are on the object itself; "
