@@ -81,11 +81,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "pbd.logs.commands",
         "print or write a sensor layout JSON (prism, glove, a .json to check, a .h5 log's layout)",
     ),
+    "synth": ("pbd.synth.commands", "write a synthetic demonstration (a paper's protocol with ground-truth labels)"),
     "object": (
         "pbd.objects.commands",
         "show the object of a sensor layout (explicit, or inferred from the pads' positions and normals)",
     ),
-    "synth": ("pbd.synth.commands", "write a synthetic demonstration (a paper's protocol with ground-truth labels)"),
     "segment": (
         "pbd.segmentation.commands",
         "segment a demo log into primitives (EM on the CFI, raw pads, or the tactile classifier)",

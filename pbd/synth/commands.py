@@ -47,7 +47,11 @@ def register(subparsers: Any) -> None:
         "its object (its 'object' entry, else inferred from the pads)",
     )
     p.add_argument(
-        "--rate", type=float, default=None, metavar="HZ", help="sampling rate [Hz] (screw, writing; default 33)"
+        "--rate",
+        type=number(0, 100000, low_open=True),
+        default=None,
+        metavar="HZ",
+        help="sampling rate [Hz] (screw, writing; default 33)",
     )
     p.add_argument("--list", action="store_true", help="list the tasks and exit")
     p.set_defaults(func=run)
