@@ -29,6 +29,7 @@ COMMAND_MODULES = (
     "pbd.evaluation.commands",  # evaluate
     "pbd.pipeline_commands",  # run
     "pbd.batch.commands",  # batch
+    "pbd.lerobot.commands",  # export lerobot (import lerobot is registered under `import`)
 )
 
 

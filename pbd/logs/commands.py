@@ -151,6 +151,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     t.add_argument("--force", action="store_true", help="overwrite an existing output")
     t.set_defaults(func=_cmd_import_tekscan)
 
+    from pbd.lerobot.commands import register_import  # no heavy imports: pyarrow loads in the handler
+
+    register_import(isub)
+
     i = subparsers.add_parser("info", help="one-screen summary of a .h5 log")
     i.add_argument("log", metavar="LOG.h5")
     i.set_defaults(func=_cmd_info)

@@ -1,0 +1,420 @@
+"""Write logs as a LeRobot v3.0 dataset (one episode per log) with pyarrow; no lerobot or torch needed.
+
+See :mod:`pbd.lerobot.format` for the files and :mod:`pbd.lerobot.frames` for which feature
+holds what. The dataset is built in a temporary folder beside ``out_dir`` and renamed into
+place at the end, so a failure never leaves half a dataset.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from pbd._io import to_jsonable
+from pbd.errors import ConfigError, LogFormatError, OutputExistsError
+from pbd.lerobot.channels import write_channels
+from pbd.lerobot.columns import to_arrow
+from pbd.lerobot.format import (
+    CHUNKS_SIZE,
+    CODEBASE_VERSION,
+    DATA_FILES_SIZE_IN_MB,
+    DATA_PATH,
+    DEFAULT_FEATURES,
+    EPISODES_PATH,
+    INFO_PATH,
+    LABELS_PATH,
+    PBD_META_PATH,
+    PBD_SCHEMA,
+    STATS_PATH,
+    SUBTASKS_PATH,
+    TASKS_PATH,
+    VIDEO_FILES_SIZE_IN_MB,
+    VIDEO_PATH,
+)
+from pbd.lerobot.frames import READINGS_KEY, EpisodeFrames, episode_frames, readings_dtype
+from pbd.lerobot.stats import FeatureStats, feature_stats, merge_stats
+from pbd.lerobot.tables import write_name_table, write_tasks
+from pbd.lerobot.video import MAX_VIDEO_FPS, VIDEO_KEY, encode_video
+from pbd.logs.demo_log import DemoLog
+from pbd.primitives import PrimitiveSequence
+
+__all__ = ["ExportResult", "export_lerobot"]
+
+_ROW_GROUP_BYTES = 64 << 20
+_COMPRESSION = ("zstd", 1)
+_SMALL_COLUMNS = ("frame_index", "episode_index", "index", "task_index", "subtask_index", "label_index")
+
+
+class ExportResult(NamedTuple):
+    """What :func:`export_lerobot` wrote."""
+
+    root: Path
+    n_episodes: int
+    n_frames: int
+    fps: int
+    features: dict[str, dict[str, Any]]
+    video: bool
+    n_bytes: int
+
+
+def _fps(log: DemoLog, where: str) -> int:
+    rate = log.rate
+    if not np.isfinite(rate) or rate <= 0:
+        raise LogFormatError(f"{where}: has one frame and no meta 'rate'; LeRobot needs a frame rate [Hz]")
+    return max(1, round(rate))
+
+
+def _task(log: DemoLog) -> str:
+    task = log.meta.get("task")
+    if isinstance(task, str) and task.strip():
+        return task.strip()
+    if log.meta.get("source") == "pbd.execution":
+        return f"robot execution ({log.meta.get('robot', 'robot')}) of a demonstration"
+    return f"demonstration ({log.layout.name})"
+
+
+def _check_out(out: Path, overwrite: bool, sources: Sequence[str | None]) -> None:
+    if out.exists() and not out.is_dir():
+        raise OutputExistsError(f"{out}: exists and is not a folder; give a new folder for the dataset")
+    if out.is_dir() and any(out.iterdir()):
+        if not overwrite:
+            raise OutputExistsError(f"{out}: folder exists and is not empty; pass --force to replace the dataset")
+        if not (out / INFO_PATH).is_file():
+            raise OutputExistsError(
+                f"{out}: folder is not a LeRobot dataset (no {INFO_PATH}); --force only replaces a dataset"
+            )
+        resolved = out.resolve()
+        for src in sources:
+            if src is not None and resolved in Path(src).resolve().parents:
+                raise OutputExistsError(f"{out}: holds the input {src}; refusing to replace it")
+
+
+def _features_match(ref: dict[str, dict[str, Any]], got: dict[str, dict[str, Any]], where: str) -> None:
+    if set(ref) != set(got):
+        raise LogFormatError(
+            f"{where}: has features {sorted(got)} but the first log {sorted(ref)}; "
+            "one dataset holds logs of one kind (demo or execution): export them to separate folders"
+        )
+    for key, ft in got.items():
+        if ft["shape"] != ref[key]["shape"] or ft.get("names") != ref[key].get("names"):
+            raise LogFormatError(
+                f"{where}: feature {key!r} has shape {ft['shape']} (names {str(ft.get('names'))[:60]}) but the first "
+                f"log {ref[key]['shape']}; one dataset holds one sensor layout and robot"
+            )
+
+
+def _index_of(names: list[str], table: dict[str, int], values: np.ndarray | None, n: int) -> np.ndarray:
+    if values is None:
+        return np.full(n, -1, dtype=np.int64)
+    uniq, inverse = np.unique(values, return_inverse=True)
+    codes = np.empty(len(uniq), dtype=np.int64)
+    for i, name in enumerate(uniq.tolist()):
+        if name == "":
+            codes[i] = -1
+            continue
+        if name not in table:
+            table[name] = len(names)
+            names.append(name)
+        codes[i] = table[name]
+    return codes[inverse]
+
+
+def _first_appearance(values: np.ndarray) -> list[str]:
+    """Distinct non-empty strings of ``values`` in order of first appearance."""
+    uniq, first = np.unique(values, return_index=True)
+    return [str(uniq[i]) for i in np.argsort(first) if uniq[i] != ""]
+
+
+class _DataWriter:
+    """Appends episodes to ``data/chunk-XXX/file-YYY.parquet``, starting a new file past the size limit."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.chunk, self.file = 0, 0
+        self.writer: pq.ParquetWriter | None = None
+        self.file_bytes = 0
+
+    def write(self, table: pa.Table) -> tuple[int, int]:
+        if self.writer is not None and self.file_bytes >= DATA_FILES_SIZE_IN_MB * (1 << 20):
+            self.writer.close()
+            self.writer = None
+            self.file += 1
+            if self.file == CHUNKS_SIZE:
+                self.chunk, self.file = self.chunk + 1, 0
+        if self.writer is None:
+            path = self.root / DATA_PATH.format(chunk_index=self.chunk, file_index=self.file)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            scalars = [f.name for f in table.schema if not pa.types.is_fixed_size_list(f.type)]
+            self.writer = pq.ParquetWriter(
+                path,
+                table.schema,
+                compression=_COMPRESSION[0],
+                compression_level=_COMPRESSION[1],
+                use_dictionary=[c for c in _SMALL_COLUMNS if c in table.column_names],
+                write_statistics=scalars,
+            )
+            self.file_bytes = 0
+        row_bytes = max(1, table.nbytes // max(1, table.num_rows))
+        self.writer.write_table(table, row_group_size=max(1024, _ROW_GROUP_BYTES // row_bytes))
+        self.file_bytes += table.nbytes
+        return self.chunk, self.file
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+
+
+def _stats_columns(stats: dict[str, FeatureStats]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, st in stats.items():
+        for name, value in st.to_dict().items():
+            out[f"stats/{key}/{name}"] = value
+    return out
+
+
+def export_lerobot(
+    logs: Sequence[DemoLog],
+    out_dir: str | os.PathLike[str],
+    *,
+    sources: Sequence[str | None] | None = None,
+    primitives: Sequence[PrimitiveSequence | None] | None = None,
+    videos: Sequence[str | os.PathLike[str] | None] | None = None,
+    overwrite: bool = False,
+) -> ExportResult:
+    """Write ``logs`` as the episodes of a LeRobot v3.0 dataset in ``out_dir``.
+
+    Parameters
+    ----------
+    logs : sequence of DemoLog
+        One episode each, in order; all with the same sensor names and frame rate, and all demo
+        logs or all execution logs (a dataset has one set of features).
+    out_dir : path
+        The dataset folder (created; an existing dataset is replaced only with ``overwrite``).
+    sources : sequence of str or None, optional
+        The file each log was read from (kept in ``meta/pbd.json``; never overwritten).
+    primitives : sequence of PrimitiveSequence or None, optional
+        Each log's primitive sequence: the ``subtask_index`` of every frame.
+    videos : sequence of path or None, optional
+        Each log's MP4; the video feature is written when every log has one and the dataset
+        is at most :data:`~pbd.lerobot.video.MAX_VIDEO_FPS`.
+    overwrite : bool
+        Replace an existing dataset in ``out_dir``.
+
+    Returns
+    -------
+    ExportResult
+
+    Raises
+    ------
+    LogFormatError
+        A log is invalid, or the logs cannot share one dataset (sensor names, rate, features).
+    OutputExistsError
+        ``out_dir`` is not empty (without ``overwrite``) or is not a dataset.
+    """
+    logs = list(logs)
+    if not logs:
+        raise ConfigError("no logs to export; give at least one .h5 log")
+    n = len(logs)
+    sources = list(sources) if sources is not None else [None] * n
+    prims = list(primitives) if primitives is not None else [None] * n
+    vids = list(videos) if videos is not None else [None] * n
+    for what, seq in (("sources", sources), ("primitives", prims), ("videos", vids)):
+        if len(seq) != n:
+            raise ConfigError(f"{len(seq)} {what} for {n} logs; give one per log")
+    where = [s or f"log {i}" for i, s in enumerate(sources)]
+    out = Path(out_dir)
+    _check_out(out, overwrite, sources)
+
+    fps = None
+    dtype = None
+    for i, log in enumerate(logs):
+        log.validate(where=where[i])
+        f = _fps(log, where[i])
+        if fps is None:
+            fps = f
+        elif f != fps:
+            raise LogFormatError(
+                f"{where[i]}: frame rate {log.rate:g} Hz differs from the first log's {fps} Hz; "
+                "a LeRobot dataset has one fps: export logs of different rates to separate folders"
+            )
+        if log.layout.names != logs[0].layout.names:
+            raise LogFormatError(
+                f"{where[i]}: layout {log.layout.name!r} has other sensors than the first log's "
+                f"{logs[0].layout.name!r}; one dataset holds one sensor layout"
+            )
+        d = readings_dtype(log.readings)
+        dtype = d if dtype is None else np.result_type(dtype, d)
+    assert fps is not None and dtype is not None
+    use_video = all(v is not None for v in vids) and fps <= MAX_VIDEO_FPS
+
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    except OSError as exc:
+        raise ConfigError(f"{out}: cannot write there ({exc.strerror}); choose a writable folder") from None
+    try:
+        result = _write(tmp, logs, sources, prims, vids if use_video else [None] * n, fps, np.dtype(dtype), where)
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(tmp, out)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return result._replace(root=out)
+
+
+def _write(
+    root: Path,
+    logs: list[DemoLog],
+    sources: list[str | None],
+    prims: list[PrimitiveSequence | None],
+    vids: list[Any],
+    fps: int,
+    dtype: np.dtype[Any],
+    where: list[str],
+) -> ExportResult:
+    tasks: list[str] = []
+    task_of: dict[str, int] = {}
+    subtasks: list[str] = []
+    subtask_of: dict[str, int] = {}
+    labels: list[str] = []
+    label_of: dict[str, int] = {}
+    any_subtask = False
+    any_label = any(log.labels is not None for log in logs)
+    frames_all: list[EpisodeFrames] = []
+    for i, log in enumerate(logs):
+        fr = episode_frames(log, dtype, prims[i])
+        if frames_all:
+            _features_match(frames_all[0].features, fr.features, where[i])
+        any_subtask |= fr.subtasks is not None
+        frames_all.append(fr)
+    features: dict[str, dict[str, Any]] = dict(frames_all[0].features)
+    units: dict[str, Any] = dict(frames_all[0].units)
+    video_info = None
+    ep_rows: list[dict[str, Any]] = []
+    ep_meta: list[dict[str, Any]] = []
+    all_stats: dict[str, list[FeatureStats]] = {}
+    data = _DataWriter(root)
+    offset = 0
+    try:
+        for i, (log, fr) in enumerate(zip(logs, frames_all, strict=True)):
+            t = log.n_frames
+            task = _task(log)
+            if task not in task_of:
+                task_of[task] = len(tasks)
+                tasks.append(task)
+            cols: dict[str, np.ndarray] = dict(fr.columns)
+            cols["timestamp"] = (log.time - log.time[0]).astype(np.float32)
+            cols["frame_index"] = np.arange(t, dtype=np.int64)
+            cols["episode_index"] = np.full(t, i, dtype=np.int64)
+            cols["index"] = np.arange(offset, offset + t, dtype=np.int64)
+            cols["task_index"] = np.full(t, task_of[task], dtype=np.int64)
+            if any_subtask:
+                cols["subtask_index"] = _index_of(subtasks, subtask_of, fr.subtasks, t)
+            if any_label:
+                cols["label_index"] = _index_of(labels, label_of, log.labels, t)
+            table = pa.table({k: to_arrow(v) for k, v in cols.items()})
+            chunk, file = data.write(table)
+            stats = {k: feature_stats(v) for k, v in cols.items()}
+            for k, st in stats.items():
+                all_stats.setdefault(k, []).append(st)
+            row: dict[str, Any] = {
+                "episode_index": i,
+                "tasks": [task],
+                "length": t,
+                "data/chunk_index": chunk,
+                "data/file_index": file,
+                "dataset_from_index": offset,
+                "dataset_to_index": offset + t,
+            }
+            if vids[i] is not None:
+                vchunk, vfile = divmod(i, CHUNKS_SIZE)
+                rel = VIDEO_PATH.format(video_key=VIDEO_KEY, chunk_index=vchunk, file_index=vfile)
+                info = encode_video(Path(vids[i]), root / rel, fps)
+                video_info = video_info or info
+                row.update(
+                    {
+                        f"videos/{VIDEO_KEY}/chunk_index": vchunk,
+                        f"videos/{VIDEO_KEY}/file_index": vfile,
+                        f"videos/{VIDEO_KEY}/from_timestamp": 0.0,
+                        f"videos/{VIDEO_KEY}/to_timestamp": float(t) / fps,
+                    }
+                )
+            row["meta/episodes/chunk_index"] = 0
+            row["meta/episodes/file_index"] = 0
+            row.update(_stats_columns(stats))
+            ep_rows.append(row)
+            entry: dict[str, Any] = {
+                "episode_index": i,
+                "source": sources[i],
+                "meta": log.meta,
+                "has_labels": log.labels is not None,
+                "subtask_names": None if fr.subtasks is None else _first_appearance(fr.subtasks),
+                "primitives": None if prims[i] is None else prims[i].to_dict(),
+                "channels": write_channels(log, root, i),
+            }
+            if log.layout.to_dict() != logs[0].layout.to_dict():
+                entry["layout"] = log.layout.to_dict()
+            ep_meta.append(entry)
+            offset += t
+    finally:
+        data.close()
+
+    for extra in (["subtask_index"] if any_subtask else []) + (["label_index"] if any_label else []):
+        features[extra] = {"dtype": "int64", "shape": [1], "names": None}
+    if video_info is not None:
+        features[VIDEO_KEY] = video_info
+    features.update(DEFAULT_FEATURES)
+    units.update({"timestamp": "s"})
+    (root / "meta").mkdir(parents=True, exist_ok=True)
+    ep_path = root / EPISODES_PATH.format(chunk_index=0, file_index=0)
+    ep_path.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(pa.Table.from_pylist(ep_rows), ep_path, compression="snappy")
+    write_tasks(tasks, root / TASKS_PATH)
+    if any_subtask:
+        write_name_table(subtasks, "subtask", root / SUBTASKS_PATH)
+    if any_label:
+        write_name_table(labels, "label", root / LABELS_PATH)
+    info = {
+        "codebase_version": CODEBASE_VERSION,
+        "robot_type": logs[0].meta.get("robot") if isinstance(logs[0].meta.get("robot"), str) else None,
+        "total_episodes": len(logs),
+        "total_frames": offset,
+        "total_tasks": len(tasks),
+        "chunks_size": CHUNKS_SIZE,
+        "data_files_size_in_mb": DATA_FILES_SIZE_IN_MB,
+        "video_files_size_in_mb": VIDEO_FILES_SIZE_IN_MB,
+        "fps": fps,
+        "splits": {"train": f"0:{len(logs)}"},
+        "data_path": DATA_PATH,
+        "video_path": VIDEO_PATH if video_info is not None else None,
+        "features": features,
+    }
+    stats_json = {k: merge_stats(v).to_dict() for k, v in all_stats.items()}
+    pbd_meta = {
+        "schema": PBD_SCHEMA,
+        "readings_feature": READINGS_KEY,
+        "layout": logs[0].layout.to_dict(),
+        "units": units,
+        "subtasks": "meta/subtasks.parquet" if any_subtask else None,
+        "labels": "meta/labels.parquet" if any_label else None,
+        "episodes": ep_meta,
+    }
+    for rel, obj in ((INFO_PATH, info), (STATS_PATH, stats_json), (PBD_META_PATH, pbd_meta)):
+        try:
+            text = json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n"
+        except (TypeError, ValueError) as exc:
+            raise LogFormatError(f"{rel}: a log's meta cannot be stored as strict JSON ({exc})") from None
+        (root / rel).write_text(text, encoding="utf-8")
+    n_bytes = sum(p.stat().st_size for p in root.rglob("*") if p.is_file())
+    return ExportResult(root, len(logs), offset, fps, features, video_info is not None, n_bytes)

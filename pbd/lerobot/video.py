@@ -1,0 +1,90 @@
+"""An episode's video: the MP4 beside a log (``exec.h5`` -> ``exec.mp4``), at the dataset's frame rate.
+
+LeRobot decodes the video frame of each data frame at ``from_timestamp + timestamp``, so the
+video must have a frame at every frame time. pbd's renders run at their own rate (e.g. half
+the pad rate), so the video is re-encoded with ffmpeg (imageio-ffmpeg's binary) at the
+dataset's fps, repeating frames where needed (H.264, yuv420p).
+"""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+from typing import Any
+
+from pbd.errors import ConfigError, LogFormatError
+
+__all__ = ["MAX_VIDEO_FPS", "VIDEO_KEY", "encode_video", "video_beside"]
+
+VIDEO_KEY = "observation.images.scene"
+"""Feature key of the rendered scene video."""
+
+MAX_VIDEO_FPS = 120
+"""Datasets faster than this (e.g. a 500 Hz glove) get no video feature: a 500 fps video of a
+16 fps render would be mostly repeated frames."""
+
+
+def video_beside(log_path: str | Path) -> Path | None:
+    """The MP4 with the log's stem in the log's folder, if there is one."""
+    p = Path(log_path).with_suffix(".mp4")
+    return p if p.is_file() else None
+
+
+def encode_video(src: Path, dst: Path, fps: int) -> dict[str, Any]:
+    """Re-encode ``src`` at ``fps`` into ``dst``; return the feature declaration of the video.
+
+    Raises
+    ------
+    LogFormatError
+        ``src`` cannot be decoded.
+    """
+    import imageio.v3 as iio
+    import imageio_ffmpeg
+
+    try:
+        meta = iio.immeta(src, plugin="FFMPEG")
+    except Exception as exc:  # imageio raises many types for a broken file
+        raise LogFormatError(f"{src}: not a readable video ({type(exc).__name__}: {exc})") from None
+    width, height = (int(x) for x in meta.get("size", (0, 0)))
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [
+        imageio_ffmpeg.get_ffmpeg_exe(),
+        "-hide_banner",
+        "-loglevel",
+        "error",
+        "-y",
+        "-i",
+        str(src),
+        "-vf",
+        f"fps={fps}",
+        "-c:v",
+        "libx264",
+        "-preset",
+        "veryfast",
+        "-pix_fmt",
+        "yuv420p",
+        "-an",
+        str(dst),
+    ]
+    try:
+        run = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    except OSError as exc:
+        raise ConfigError(f"cannot run ffmpeg to encode {src} ({exc}); pass --no-video") from None
+    if run.returncode != 0:
+        detail = (run.stderr.strip().splitlines() or ["unknown error"])[-1]
+        raise LogFormatError(f"{src}: ffmpeg could not re-encode it at {fps} fps ({detail})")
+    return {
+        "dtype": "video",
+        "shape": [height, width, 3],
+        "names": ["height", "width", "channels"],
+        "info": {
+            "video.height": height,
+            "video.width": width,
+            "video.codec": "h264",
+            "video.pix_fmt": "yuv420p",
+            "video.is_depth_map": False,
+            "video.fps": int(fps),
+            "video.channels": 3,
+            "has_audio": False,
+        },
+    }
