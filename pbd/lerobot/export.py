@@ -50,8 +50,9 @@ from pbd.primitives import PrimitiveSequence
 __all__ = ["ExportResult", "export_lerobot"]
 
 _ROW_GROUP_BYTES = 64 << 20
-_COMPRESSION = ("zstd", 1)
-_SMALL_COLUMNS = ("frame_index", "episode_index", "index", "task_index", "subtask_index", "label_index")
+_COMPRESSION = ("zstd", 3)
+_SMALL_COLUMNS = ("episode_index", "task_index", "subtask_index", "label_index")
+"""Few distinct values: dictionary-encoded."""
 
 
 class ExportResult(NamedTuple):
@@ -134,6 +135,26 @@ def _first_appearance(values: np.ndarray) -> list[str]:
     return [str(uniq[i]) for i in np.argsort(first) if uniq[i] != ""]
 
 
+def _small_ints(schema: pa.Schema, name: str) -> bool:
+    """Dictionary-encode 8/16-bit integer features (at most 65536 distinct values: e.g. 8-bit glove readings).
+
+    Parquet stores them as 32-bit integers; dictionary indices bit-packed per page take ~15 %
+    less room after zstd than the plain values, at the same speed (bench/lerobot_export.py).
+    """
+    t = schema.field(name).type
+    while pa.types.is_fixed_size_list(t):
+        t = t.value_type
+    return pa.types.is_integer(t) and t.bit_width <= 16
+
+
+def _leaf(schema: pa.Schema, name: str) -> str:
+    """Parquet path of a column's values (``x.list.element`` for a list column)."""
+    t, path = schema.field(name).type, name
+    while pa.types.is_fixed_size_list(t):
+        t, path = t.value_type, path + ".list.element"
+    return path
+
+
 class _DataWriter:
     """Appends episodes to ``data/chunk-XXX/file-YYY.parquet``, starting a new file past the size limit."""
 
@@ -159,7 +180,10 @@ class _DataWriter:
                 table.schema,
                 compression=_COMPRESSION[0],
                 compression_level=_COMPRESSION[1],
-                use_dictionary=[c for c in _SMALL_COLUMNS if c in table.column_names],
+                use_dictionary=[
+                    *[c for c in _SMALL_COLUMNS if c in table.column_names],
+                    *[_leaf(table.schema, c) for c in table.column_names if _small_ints(table.schema, c)],
+                ],
                 write_statistics=scalars,
             )
             self.file_bytes = 0
