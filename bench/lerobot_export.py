@@ -4,7 +4,9 @@ The log is an embedded glove demo tiled to the length asked for (time re-based a
 rate, labels tiled with it), saved as a pbd HDF5 log first (not timed). Timed: what
 ``pbd export lerobot DIR LOG.h5`` does, loading the HDF5 log (``load_s``) and writing the
 dataset (``write_s``); ``export_s`` is their sum. ``size_ratio`` = bytes of the dataset folder /
-bytes of the HDF5 log. With ``--roundtrip`` the dataset is also read back (``import_s``) and
+bytes of the HDF5 log; ``export_cpu_s`` the process CPU time of the export (all threads: on a
+machine shared with other jobs, wall time is longer by the load, printed as ``loadavg``).
+With ``--roundtrip`` the dataset is also read back (``import_s``) and
 compared with the log (``roundtrip_exact``; needs twice the memory). Prints, last::
 
     frames=<..> sensors=<..> h5_mb=<..> dataset_mb=<..> load_s=<..> write_s=<..> export_s=<..> size_ratio=<..>
@@ -68,11 +70,11 @@ def main() -> int:
         del log
         print(f"made {h5} ({n_frames} frames) in {time.perf_counter() - t0:.1f} s (not timed)", flush=True)
 
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         log = load(h5)
         t1 = time.perf_counter()
-        export_lerobot([log], out, sources=[str(h5)], overwrite=True)
-        t2 = time.perf_counter()
+        export_lerobot([log], out, sources=[str(h5)], overwrite=True, validate=False)  # as the CLI: load validated
+        t2, c2 = time.perf_counter(), time.process_time()
         h5_bytes, ds_bytes = os.path.getsize(h5), _du(out)
         print(f"load {t1 - t0:.2f} s, write {t2 - t1:.2f} s", flush=True)
         if args.roundtrip:
@@ -92,7 +94,8 @@ def main() -> int:
             print(f"import_s={t4 - t3:.2f} roundtrip_exact={int(exact)}")
         print(
             f"frames={log.n_frames} sensors={log.n_sensors} h5_mb={h5_bytes / 1e6:.1f} dataset_mb={ds_bytes / 1e6:.1f} "
-            f"load_s={t1 - t0:.2f} write_s={t2 - t1:.2f} export_s={t2 - t0:.2f} size_ratio={ds_bytes / h5_bytes:.3f}"
+            f"load_s={t1 - t0:.2f} write_s={t2 - t1:.2f} export_s={t2 - t0:.2f} export_cpu_s={c2 - c0:.2f} "
+            f"loadavg={os.getloadavg()[0]:.1f} size_ratio={ds_bytes / h5_bytes:.3f}"
         )
     finally:
         if args.keep is None:

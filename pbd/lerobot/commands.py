@@ -42,7 +42,13 @@ def _cmd_export_lerobot(args: argparse.Namespace) -> int:
         prims = loaded * len(args.logs) if len(loaded) == 1 else loaded
     videos = None if args.no_video else [video_beside(p) for p in args.logs]
     res = export_lerobot(
-        logs, args.dir, sources=[str(p) for p in args.logs], primitives=prims, videos=videos, overwrite=args.force
+        logs,
+        args.dir,
+        sources=[str(p) for p in args.logs],
+        primitives=prims,
+        videos=videos,
+        overwrite=args.force,
+        validate=False,  # load() has validated each log
     )
     keys = [k for k in res.features if k.startswith(("observation.", "action"))]
     print(

@@ -40,7 +40,7 @@ from pbd.lerobot.format import (
     VIDEO_FILES_SIZE_IN_MB,
     VIDEO_PATH,
 )
-from pbd.lerobot.frames import READINGS_KEY, EpisodeFrames, episode_frames, readings_dtype
+from pbd.lerobot.frames import READINGS_KEY, EpisodeFrames, episode_frames, exact_readings
 from pbd.lerobot.stats import FeatureStats, feature_stats, merge_stats
 from pbd.lerobot.tables import write_name_table, write_tasks
 from pbd.lerobot.video import MAX_VIDEO_FPS, VIDEO_KEY, encode_video
@@ -50,7 +50,7 @@ from pbd.primitives import PrimitiveSequence
 __all__ = ["ExportResult", "export_lerobot"]
 
 _ROW_GROUP_BYTES = 64 << 20
-_COMPRESSION = ("zstd", 3)
+_COMPRESSION = ("zstd", 1)
 _SMALL_COLUMNS = ("episode_index", "task_index", "subtask_index", "label_index")
 """Few distinct values: dictionary-encoded."""
 
@@ -214,6 +214,7 @@ def export_lerobot(
     primitives: Sequence[PrimitiveSequence | None] | None = None,
     videos: Sequence[str | os.PathLike[str] | None] | None = None,
     overwrite: bool = False,
+    validate: bool = True,
 ) -> ExportResult:
     """Write ``logs`` as the episodes of a LeRobot v3.0 dataset in ``out_dir``.
 
@@ -233,6 +234,9 @@ def export_lerobot(
         is at most :data:`~pbd.lerobot.video.MAX_VIDEO_FPS`.
     overwrite : bool
         Replace an existing dataset in ``out_dir``.
+    validate : bool
+        Validate each log first (:meth:`DemoLog.validate`); ``False`` skips it for logs that
+        :func:`pbd.logs.load` has just validated (the CLI does so).
 
     Returns
     -------
@@ -261,8 +265,10 @@ def export_lerobot(
 
     fps = None
     dtype = None
+    stored: list[np.ndarray] = []
     for i, log in enumerate(logs):
-        log.validate(where=where[i])
+        if validate:
+            log.validate(where=where[i])
         f = _fps(log, where[i])
         if fps is None:
             fps = f
@@ -276,8 +282,8 @@ def export_lerobot(
                 f"{where[i]}: layout {log.layout.name!r} has other sensors than the first log's "
                 f"{logs[0].layout.name!r}; one dataset holds one sensor layout"
             )
-        d = readings_dtype(log.readings)
-        dtype = d if dtype is None else np.result_type(dtype, d)
+        stored.append(exact_readings(log.readings))
+        dtype = stored[-1].dtype if dtype is None else np.result_type(dtype, stored[-1].dtype)
     assert fps is not None and dtype is not None
     use_video = all(v is not None for v in vids) and fps <= MAX_VIDEO_FPS
 
@@ -287,7 +293,8 @@ def export_lerobot(
     except OSError as exc:
         raise ConfigError(f"{out}: cannot write there ({exc.strerror}); choose a writable folder") from None
     try:
-        result = _write(tmp, logs, sources, prims, vids if use_video else [None] * n, fps, np.dtype(dtype), where)
+        stored = [r if r.dtype == dtype else r.astype(dtype) for r in stored]
+        result = _write(tmp, logs, stored, sources, prims, vids if use_video else [None] * n, fps, where)
         if out.exists():
             shutil.rmtree(out)
         os.replace(tmp, out)
@@ -300,11 +307,11 @@ def export_lerobot(
 def _write(
     root: Path,
     logs: list[DemoLog],
+    stored: list[np.ndarray],
     sources: list[str | None],
     prims: list[PrimitiveSequence | None],
     vids: list[Any],
     fps: int,
-    dtype: np.dtype[Any],
     where: list[str],
 ) -> ExportResult:
     tasks: list[str] = []
@@ -317,7 +324,7 @@ def _write(
     any_label = any(log.labels is not None for log in logs)
     frames_all: list[EpisodeFrames] = []
     for i, log in enumerate(logs):
-        fr = episode_frames(log, dtype, prims[i])
+        fr = episode_frames(log, stored[i], prims[i])
         if frames_all:
             _features_match(frames_all[0].features, fr.features, where[i])
         any_subtask |= fr.subtasks is not None

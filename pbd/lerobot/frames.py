@@ -21,10 +21,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbd.logs.demo_log import DemoLog
-from pbd.logs.hdf5 import storage_dtype
 from pbd.primitives import PrimitiveSequence
 
-__all__ = ["ACTION_KEY", "READINGS_KEY", "STATE_KEY", "TIME_KEY", "EpisodeFrames", "episode_frames", "readings_dtype"]
+__all__ = ["ACTION_KEY", "READINGS_KEY", "STATE_KEY", "TIME_KEY", "EpisodeFrames", "episode_frames", "exact_readings"]
 
 READINGS_KEY = "observation.tactile"
 STATE_KEY = "observation.state"
@@ -54,14 +53,25 @@ class EpisodeFrames:
     subtasks: NDArray[np.str_] | None = None
 
 
-def readings_dtype(readings: NDArray[np.float64]) -> np.dtype[Any]:
-    """Smallest dtype holding ``readings`` exactly: an integer type, float32, or float64."""
-    dtype = storage_dtype(readings)
-    if dtype.kind != "f":
-        return dtype
-    if np.array_equal(readings.astype(np.float32), readings):
-        return np.dtype(np.float32)
-    return np.dtype(np.float64)
+def exact_readings(readings: NDArray[np.float64]) -> NDArray[Any]:
+    """``readings`` in the smallest dtype that holds them exactly: an integer type, float32, or float64.
+
+    Same choice as the HDF5 log's :func:`~pbd.logs.hdf5.storage_dtype` for integer-valued
+    readings (uint8 for an 8-bit glove), plus float32 when every value is a float32. Costs two
+    reductions (min, max), one cast and one comparison: no float64 temporaries.
+    """
+    lo, hi = float(readings.min(initial=np.inf)), float(readings.max(initial=-np.inf))
+    if np.isfinite(lo) and np.isfinite(hi):
+        kinds = (np.uint8, np.uint16, np.uint32) if lo >= 0 else (np.int8, np.int16, np.int32)
+        for kind in kinds:
+            info = np.iinfo(kind)
+            if info.min <= lo and hi <= info.max:
+                cast = readings.astype(kind)
+                if np.array_equal(cast, readings):
+                    return cast
+                break
+    cast32 = readings.astype(np.float32)
+    return cast32 if np.array_equal(cast32, readings) else readings
 
 
 def _hold(channel_time: NDArray[np.float64], values: NDArray[Any], t: NDArray[np.float64]) -> NDArray[Any]:
@@ -123,23 +133,22 @@ def _subtasks(log: DemoLog, primitives: PrimitiveSequence | None) -> NDArray[np.
     return None
 
 
-def episode_frames(log: DemoLog, dtype: np.dtype[Any], primitives: PrimitiveSequence | None = None) -> EpisodeFrames:
-    """The feature columns of ``log`` (validated) with its readings stored as ``dtype``.
+def episode_frames(log: DemoLog, readings: NDArray[Any], primitives: PrimitiveSequence | None = None) -> EpisodeFrames:
+    """The feature columns of ``log`` (validated), its readings given in their storage dtype.
 
     Parameters
     ----------
     log : DemoLog
         A demo or execution log.
-    dtype : numpy dtype
-        Storage dtype of the readings (see :func:`readings_dtype`; must hold them exactly).
+    readings : ndarray (T, N)
+        ``log.readings`` in the dtype to store (see :func:`exact_readings`; must hold them exactly).
     primitives : PrimitiveSequence, optional
         The log's primitive sequence: the subtask of each frame.
     """
     frames = EpisodeFrames()
     lay = log.layout
-    readings = log.readings.astype(dtype) if log.readings.dtype != dtype else log.readings
     frames.columns[READINGS_KEY] = readings
-    frames.features[READINGS_KEY] = {"dtype": dtype.name, "shape": [lay.n_sensors], "names": list(lay.names)}
+    frames.features[READINGS_KEY] = {"dtype": readings.dtype.name, "shape": [lay.n_sensors], "names": list(lay.names)}
     frames.units[READINGS_KEY] = lay.reading_units
     frames.columns[TIME_KEY] = log.time
     frames.features[TIME_KEY] = {"dtype": "float64", "shape": [1], "names": None}

@@ -55,6 +55,8 @@ def feature_stats(values: NDArray[Any]) -> FeatureStats:
     if values.dtype.kind == "b":
         values = values.view(np.uint8)
     t = values.shape[0]
+    if values.dtype.kind in "iu" and values.dtype.itemsize <= 2:
+        return _small_int_stats(values)
     row = int(np.prod(values.shape[1:], dtype=np.int64)) or 1
     step = max(1, _BLOCK_BYTES // (8 * row))
     shift = np.array(values[0], dtype=np.float64)
@@ -74,6 +76,29 @@ def feature_stats(values: NDArray[Any]) -> FeatureStats:
     m1 = s1 / t
     var = np.maximum(s2 / t - m1 * m1, 0.0)
     return FeatureStats(min=lo, max=hi, mean=shift + m1, std=np.sqrt(var), count=t)
+
+
+def _small_int_stats(values: NDArray[np.integer[Any]]) -> FeatureStats:
+    """8/16-bit integers: exact int64 sums of values and squares (no float64 copy of the data)."""
+    t = values.shape[0]
+    sq_dtype = np.int32 if values.dtype.itemsize == 1 else np.int64
+    row = int(np.prod(values.shape[1:], dtype=np.int64)) or 1
+    step = max(1, _BLOCK_BYTES // (8 * row))
+    s1 = np.zeros(values.shape[1:], dtype=np.int64)
+    s2 = np.zeros(values.shape[1:], dtype=np.int64)
+    for start in range(0, t, step):
+        block = values[start : start + step]
+        s1 += block.sum(axis=0, dtype=np.int64)
+        s2 += np.square(block, dtype=sq_dtype).sum(axis=0, dtype=np.int64)
+    mean = s1 / t
+    var = np.maximum(s2 / t - mean * mean, 0.0)
+    return FeatureStats(
+        min=np.asarray(values.min(axis=0), dtype=np.float64),
+        max=np.asarray(values.max(axis=0), dtype=np.float64),
+        mean=mean,
+        std=np.sqrt(var),
+        count=t,
+    )
 
 
 def merge_stats(parts: list[FeatureStats]) -> FeatureStats:
