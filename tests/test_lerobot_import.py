@@ -362,3 +362,62 @@ def test_export_rejects_logs_that_cannot_share_a_dataset(tmp_path):
             sources=["screw.h5", "mug-displacement.h5"],
         )
     assert not (tmp_path / "ds").exists()
+
+
+def test_registering_the_commands_imports_nothing_heavy():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, argparse, pbd.lerobot.commands as c; p = argparse.ArgumentParser(); "
+        "c.register(p.add_subparsers()); "
+        "print(sorted(m for m in ('numpy', 'pyarrow', 'h5py', 'pandas') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_missing_pyarrow_names_the_extra(monkeypatch, tmp_path, capsys):
+    import builtins
+
+    from pbd.cli import main
+
+    real = builtins.__import__
+
+    def no_pyarrow(name, *args, **kw):
+        if name == "pyarrow" or name.startswith("pyarrow."):
+            raise ImportError("No module named 'pyarrow'")
+        return real(name, *args, **kw)
+
+    monkeypatch.setattr(builtins, "__import__", no_pyarrow)
+    assert main(["import", "lerobot", str(tmp_path), "-o", str(tmp_path / "o")]) == 2
+    assert "pip install 'pbd[lerobot]'" in capsys.readouterr().err
+
+
+def test_damaged_pbd_metadata_names_the_file(tmp_path):
+    from pbd.lerobot.export import export_lerobot
+    from pbd.logs import DemoLog
+
+    rng = np.random.default_rng(2)
+    layout = grid_layout(["a", "b", "c"], rng)
+    t = np.arange(50) / 10.0
+    log = DemoLog(t, rng.integers(0, 200, (50, 3)).astype(float), layout, meta={"rate": 10.0},
+                  channels={"q": rng.normal(size=(150, 2))}, channel_time={"q": np.arange(150) / 30.0})  # fmt: skip
+    export_lerobot([log], tmp_path / "ds")
+    (ep,) = read_lerobot(tmp_path / "ds")
+    assert np.array_equal(ep.log.channels["q"], log.channels["q"])
+    meta_path = tmp_path / "ds" / "meta" / "pbd.json"
+    meta = json.loads(meta_path.read_text())
+    chan = tmp_path / "ds" / meta["episodes"][0]["channels"]["q"]["file"]
+    chan.rename(chan.with_suffix(".bak"))
+    with pytest.raises(LogFormatError, match=r"timebase-0\.parquet: no such file \(channel 'q'"):
+        read_lerobot(tmp_path / "ds")
+    chan.with_suffix(".bak").rename(chan)
+    meta["episodes"][0]["channels"]["q"]["dtype"] = "complex-ish"
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(LogFormatError, match=r"pbd\.json: episode 0: channel 'q': .*dtype 'complex-ish'"):
+        read_lerobot(tmp_path / "ds")
+    meta["schema"] = "pbd.lerobot/99"
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(LogFormatError, match=r"meta/pbd\.json: field 'schema' is 'pbd\.lerobot/99'"):
+        read_lerobot(tmp_path / "ds")

@@ -90,10 +90,14 @@ def read_channels(
         for col in [name] + (["time"] if e["own_time"] else []):
             if col not in table.column_names:
                 raise LogFormatError(f"{path}: missing column {col!r} (channel {name!r})")
-        shape = tuple(int(n) for n in e["shape"])
+        try:
+            shape = tuple(int(n) for n in e["shape"])
+            dtype = None if e["dtype"] == "string" else np.dtype(e["dtype"])
+        except (TypeError, ValueError):
+            raise LogFormatError(f"{here}: shape {e['shape']!r} / dtype {e['dtype']!r} are not valid") from None
         values = from_arrow(table.column(name), shape, f"{path}: column {name!r}")
-        if e["dtype"] != "string":
-            values = values.astype(np.dtype(e["dtype"]), copy=False)
+        if dtype is not None:
+            values = values.astype(dtype, copy=False)
         channels[name] = values
         if e["own_time"]:
             ctime[name] = from_arrow(table.column("time"), (), f"{path}: column 'time'").astype(np.float64)
