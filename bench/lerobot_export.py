@@ -1,7 +1,9 @@
 """Benchmark (not a test): export a 1-hour glove log (1.8 M frames x 360 sensors at 500 Hz) as a LeRobot dataset.
 
 The log is an embedded glove demo tiled to the length asked for (time re-based at the demo's
-rate, labels tiled with it), saved as a pbd HDF5 log first (not timed). Timed: what
+rate, labels tiled with it), or with ``--synth TASK`` sessions of a synthetic glove task with
+seeds 0, 1, 2, ... back to back (no repeated frames: HDF5's chunked gzip can profit from a tiled
+log's repetition), saved as a pbd HDF5 log first (not timed). Timed: what
 ``pbd export lerobot DIR LOG.h5`` does, loading the HDF5 log (``load_s``) and writing the
 dataset (``write_s``); ``export_s`` is their sum. ``size_ratio`` = bytes of the dataset folder /
 bytes of the HDF5 log; ``export_cpu_s`` the process CPU time of the export (all threads: on a
@@ -11,7 +13,8 @@ compared with the log (``roundtrip_exact``; needs twice the memory). Prints, las
 
     frames=<..> sensors=<..> h5_mb=<..> dataset_mb=<..> load_s=<..> write_s=<..> export_s=<..> size_ratio=<..>
 
-Usage: python bench/lerobot_export.py [--demo demos/glove-training.h5] [--minutes 60] [--roundtrip]
+Usage: python bench/lerobot_export.py [--demo demos/glove-training.h5 | --synth mug-reorientation] [--minutes 60]
+                                     [--roundtrip]
 """
 
 from __future__ import annotations
@@ -42,6 +45,30 @@ def _tiled(demo: Path, n_frames: int):  # type: ignore[no-untyped-def]
     )
 
 
+def _synthesized(task: str, n_frames: int):  # type: ignore[no-untyped-def]
+    """Sessions of the synthetic glove task with seeds 0, 1, 2, ... back to back: no repeated frames."""
+    import numpy as np
+
+    from pbd.logs import DemoLog
+    from pbd.synth import TASKS
+
+    parts, n, seed = [], 0, 0
+    while n < n_frames:
+        parts.append(TASKS[task](seed=seed))
+        n += parts[-1].n_frames
+        seed += 1
+    first = parts[0]
+    meta = dict(first.meta)
+    meta["source"] = f"bench/lerobot_export.py: pbd synth {task}, seeds 0..{seed - 1} back to back"
+    return DemoLog(
+        time=np.arange(n_frames, dtype=np.float64) / first.rate,
+        readings=np.concatenate([p.readings for p in parts])[:n_frames],
+        layout=first.layout,
+        labels=None if first.labels is None else np.concatenate([p.labels for p in parts])[:n_frames],
+        meta=meta,
+    )
+
+
 def _du(path: Path) -> int:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
@@ -49,6 +76,7 @@ def _du(path: Path) -> int:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--demo", type=Path, default=Path(__file__).resolve().parents[1] / "demos" / "glove-training.h5")
+    ap.add_argument("--synth", metavar="TASK", help="instead of tiling --demo, synthesize TASK with seeds 0, 1, ...")
     ap.add_argument("--minutes", type=float, default=60.0)
     ap.add_argument("--roundtrip", action="store_true", help="also import the dataset back and compare")
     ap.add_argument("--keep", type=Path, help="write the log and dataset here instead of a temporary folder")
@@ -65,7 +93,7 @@ def main() -> int:
         h5 = work / "glove_1h.h5"
         out = work / "dataset"
         t0 = time.perf_counter()
-        log = _tiled(args.demo, n_frames)
+        log = _synthesized(args.synth, n_frames) if args.synth else _tiled(args.demo, n_frames)
         save(log, h5, overwrite=True)
         del log
         print(f"made {h5} ({n_frames} frames) in {time.perf_counter() - t0:.1f} s (not timed)", flush=True)
