@@ -187,3 +187,8 @@ def test_video_feature_matches_the_frames(tmp_path):
     ep = pq.read_table(tmp_path / "ds" / "meta" / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()[0]
     assert ep["videos/observation.images.scene/from_timestamp"] == 0.0
     assert np.isclose(ep["videos/observation.images.scene/to_timestamp"], 100 / 33)
+    # image statistics as LeRobot keeps them: per channel, shape (3, 1, 1), values in [0, 1]; one white
+    # column of 64 on black: mean 1/64 (up to the codec's blur of the edges)
+    st = json.loads((tmp_path / "ds" / "meta" / "stats.json").read_text())["observation.images.scene"]
+    assert np.shape(st["mean"]) == (3, 1, 1) and st["count"] == [100]
+    assert np.allclose(st["mean"], 1 / 64, atol=0.004) and np.min(st["max"]) > 0.9 and np.max(st["min"]) < 0.05

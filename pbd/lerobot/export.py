@@ -43,7 +43,7 @@ from pbd.lerobot.format import (
 from pbd.lerobot.frames import READINGS_KEY, EpisodeFrames, episode_frames, exact_readings
 from pbd.lerobot.stats import FeatureStats, feature_stats, merge_stats
 from pbd.lerobot.tables import write_name_table, write_tasks
-from pbd.lerobot.video import MAX_VIDEO_FPS, VIDEO_KEY, encode_video
+from pbd.lerobot.video import MAX_VIDEO_FPS, VIDEO_KEY, encode_video, video_stats
 from pbd.logs.demo_log import DemoLog
 from pbd.primitives import PrimitiveSequence
 
@@ -373,6 +373,8 @@ def _write(
                 rel = VIDEO_PATH.format(video_key=VIDEO_KEY, chunk_index=vchunk, file_index=vfile)
                 info = encode_video(Path(vids[i]), root / rel, fps)
                 video_info = video_info or info
+                stats[VIDEO_KEY] = video_stats(root / rel, t)
+                all_stats.setdefault(VIDEO_KEY, []).append(stats[VIDEO_KEY])
                 row.update(
                     {
                         f"videos/{VIDEO_KEY}/chunk_index": vchunk,

@@ -13,8 +13,12 @@ from pathlib import Path
 from typing import Any
 
 from pbd.errors import ConfigError, LogFormatError
+from pbd.lerobot.stats import FeatureStats
 
-__all__ = ["MAX_VIDEO_FPS", "VIDEO_KEY", "encode_video", "video_beside"]
+__all__ = ["MAX_VIDEO_FPS", "VIDEO_KEY", "encode_video", "video_beside", "video_stats"]
+
+_STATS_FRAMES = 100
+"""Frames sampled (evenly) for a video's statistics."""
 
 VIDEO_KEY = "observation.images.scene"
 """Feature key of the rendered scene video."""
@@ -28,6 +32,35 @@ def video_beside(log_path: str | Path) -> Path | None:
     """The MP4 with the log's stem in the log's folder, if there is one."""
     p = Path(log_path).with_suffix(".mp4")
     return p if p.is_file() else None
+
+
+def video_stats(path: Path, n_frames: int) -> FeatureStats:
+    """Per-channel pixel statistics of the video at ``path``, LeRobot's way for images.
+
+    Up to :data:`_STATS_FRAMES` frames, evenly spaced over the ``n_frames`` of the episode, as
+    float values in [0, 1]; each statistic has shape (3, 1, 1) (channel-first), ``count`` is
+    the number of frames sampled.
+    """
+    import imageio.v3 as iio
+    import numpy as np
+
+    step = max(1, n_frames // _STATS_FRAMES)
+    frames = [f for i, f in enumerate(iio.imiter(path, plugin="FFMPEG")) if i % step == 0]
+    if not frames:
+        raise LogFormatError(f"{path}: the video has no frames")
+    x = np.stack(frames).astype(np.float64) / 255.0  # (F, H, W, 3)
+    axes = (0, 1, 2)
+
+    def chw(a: Any) -> Any:
+        return np.asarray(a).reshape(3, 1, 1)
+
+    return FeatureStats(
+        min=chw(x.min(axis=axes)),
+        max=chw(x.max(axis=axes)),
+        mean=chw(x.mean(axis=axes)),
+        std=chw(x.std(axis=axes)),
+        count=len(frames),
+    )
 
 
 def encode_video(src: Path, dst: Path, fps: int) -> dict[str, Any]:
