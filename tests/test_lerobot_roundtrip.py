@@ -218,3 +218,19 @@ def test_cli_round_trip_with_primitives(tmp_path, capsys):
     assert main(["export", "lerobot", str(tmp_path / "ds"), str(DEMOS[-1]), "--force"]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(e.startswith("pbd: error: ") for e in err)
+
+
+def test_non_integer_rate_is_rounded_for_lerobot_and_kept_exactly(tmp_path):
+    import json
+
+    rng = np.random.default_rng(9)
+    layout = _random_layout(rng, 6, "N", None)
+    rate = 100.0 / 3.0
+    log = DemoLog(np.arange(90) / rate + 12.5, rng.gamma(1.0, 2.0, (90, 6)), layout, meta={"rate": rate})
+    res = export_lerobot([log], tmp_path / "ds")
+    assert res.fps == 33
+    info = json.loads((tmp_path / "ds" / "meta" / "info.json").read_text())
+    assert info["fps"] == 33
+    (ep,) = read_lerobot(tmp_path / "ds")
+    assert ep.log.meta["rate"] == rate and ep.log.time[0] == 12.5
+    assert_same_log(log, ep.log)
