@@ -421,3 +421,41 @@ def test_damaged_pbd_metadata_names_the_file(tmp_path):
     meta_path.write_text(json.dumps(meta))
     with pytest.raises(LogFormatError, match=r"meta/pbd\.json: field 'schema' is 'pbd\.lerobot/99'"):
         read_lerobot(tmp_path / "ds")
+
+
+def test_videos_come_back_beside_the_logs(tmp_path, capsys):
+    """Two episodes in one concatenated video file (LeRobot's way): each is cut out at its time span."""
+    import imageio.v3 as iio
+    import imageio_ffmpeg
+
+    from pbd.cli import main
+
+    rng = np.random.default_rng(4)
+    grids = [rng.integers(0, 256, (30, 4, 4)).astype(np.uint8), rng.integers(0, 256, (40, 4, 4)).astype(np.uint8)]
+    root = tmp_path / "ds"
+    write_grid_dataset(root, grids, 10)
+    frames = np.zeros((70, 32, 32, 3), dtype=np.uint8)
+    frames[30:] = 200  # the second episode is bright
+    rel = "videos/observation.images.cam/chunk-000/file-000.mp4"
+    (root / rel).parent.mkdir(parents=True)
+    iio.imwrite(root / rel, frames, fps=10, codec="libx264")
+    _edit_info(
+        root, lambda i: i.update(video_path="videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4")
+    )
+    _edit_info(
+        root, lambda i: i["features"].update({"observation.images.cam": {"dtype": "video", "shape": [32, 32, 3]}})
+    )
+    ep_path = root / "meta" / "episodes" / "chunk-000" / "file-000.parquet"
+    t = pq.read_table(ep_path)
+    for name, vals in [("chunk_index", [0, 0]), ("file_index", [0, 0]), ("from_timestamp", [0.0, 3.0]),
+                       ("to_timestamp", [3.0, 7.0])]:  # fmt: skip
+        t = t.append_column(f"videos/observation.images.cam/{name}", pa.array(vals))
+    pq.write_table(t, ep_path)
+    layout = grid_layout([f"r{i}c{j}" for i in range(4) for j in range(4)], rng)
+    layout.save_json(tmp_path / "L.json")
+    assert main(["import", "lerobot", str(root), "--layout", str(tmp_path / "L.json"), "-o", str(tmp_path / "o")]) == 0
+    assert "2 videos" in capsys.readouterr().out
+    for e, (n, level) in enumerate([(30, 0), (40, 200)]):
+        mp4 = tmp_path / "o" / f"episode_{e:06d}.mp4"
+        assert imageio_ffmpeg.count_frames_and_secs(str(mp4))[0] == n
+        assert abs(float(np.mean(iio.imread(mp4, index=n // 2))) - level) < 10

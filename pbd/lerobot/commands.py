@@ -66,6 +66,7 @@ def _cmd_import_lerobot(args: argparse.Namespace) -> int:
     _need_pyarrow()
     from pbd._io import check_output_path
     from pbd.lerobot.reader import read_lerobot
+    from pbd.lerobot.video import extract_video
     from pbd.logs.commands import reference_layout
     from pbd.logs.hdf5 import save
 
@@ -76,20 +77,28 @@ def _cmd_import_lerobot(args: argparse.Namespace) -> int:
         raise ConfigError(f"{out}: exists and is not a folder; -o takes the folder the logs go to")
     plan = []
     for ep in episodes:
-        h5 = out / f"episode_{ep.index:06d}.h5"
-        check_output_path(h5, overwrite=args.force)
-        pj = out / f"episode_{ep.index:06d}.primitives.json" if ep.primitives is not None else None
-        if pj is not None:
-            check_output_path(pj, overwrite=args.force)
-        plan.append((ep, h5, pj))
-    for ep, h5, pj in plan:
+        stem = f"episode_{ep.index:06d}"
+        h5 = out / f"{stem}.h5"
+        pj = out / f"{stem}.primitives.json" if ep.primitives is not None else None
+        vids = {key: out / (f"{stem}.mp4" if len(ep.videos) == 1 else f"{stem}.{key}.mp4") for key in ep.videos}
+        for p in (h5, pj, *vids.values()):
+            if p is not None:
+                check_output_path(p, overwrite=args.force)
+        plan.append((ep, h5, pj, vids))
+    n_videos = 0
+    for ep, h5, pj, vids in plan:
         save(ep.log, h5, overwrite=args.force)
         if pj is not None:
             ep.primitives.save(pj, overwrite=args.force)
+        for key, dst in vids.items():
+            v = ep.videos[key]
+            extract_video(v.file, dst, v.start, v.end, v.shared)
+            n_videos += 1
     n = sum(ep.log.n_frames for ep in episodes)
     print(
         f"wrote {len(plan)} log{'s' if len(plan) != 1 else ''} to {out}/ (episode_XXXXXX.h5): {n} frames x "
         f"{episodes[0].log.n_sensors} sensors ({episodes[0].log.layout.reading_units})"
+        + (f", {n_videos} video{'s' if n_videos != 1 else ''} (.mp4)" if n_videos else "")
     )
     return 0
 

@@ -39,18 +39,29 @@ from pbd.logs.demo_log import DemoLog
 from pbd.primitives import PrimitiveSequence
 from pbd.sensing.layout import SensorLayout
 
-__all__ = ["LeRobotEpisode", "read_info", "read_lerobot"]
+__all__ = ["EpisodeVideo", "LeRobotEpisode", "read_info", "read_lerobot"]
 
 _EPISODE_COLUMNS = ("episode_index", "length", "data/chunk_index", "data/file_index")
 _PBD_COLUMNS = (TIME_KEY, "subtask_index", "label_index")
 
 
+class EpisodeVideo(NamedTuple):
+    """Where an episode's frames of one video feature are: ``file`` from ``start`` to ``end`` [s]."""
+
+    file: Path
+    start: float
+    end: float
+    shared: bool
+    """Other episodes' frames are in the same file (cut it, do not copy it)."""
+
+
 class LeRobotEpisode(NamedTuple):
-    """One episode read back: its index, the log, and its primitive sequence (if exported with one)."""
+    """One episode read back: its index, the log, its primitive sequence (if exported with one), its videos."""
 
     index: int
     log: DemoLog
     primitives: PrimitiveSequence | None
+    videos: dict[str, EpisodeVideo] = {}  # noqa: RUF012 (a NamedTuple default, never mutated)
 
 
 def _fail(msg: str) -> LogFormatError:
@@ -117,11 +128,12 @@ def _read_episodes(root: Path) -> pa.Table:
         missing = [c for c in _EPISODE_COLUMNS if c not in schema.names]
         if missing:
             raise _fail(f"{p}: missing column(s) {missing}; LeRobot v3 episode rows have {list(_EPISODE_COLUMNS)}")
-        cols = [*_EPISODE_COLUMNS, *(["tasks"] if "tasks" in schema.names else [])]
+        videos = [c for c in schema.names if c.startswith("videos/")]
+        cols = [*_EPISODE_COLUMNS, *(["tasks"] if "tasks" in schema.names else []), *videos]
         t = pq.read_table(p, columns=cols)
         if "tasks" not in cols:
             t = t.append_column("tasks", pa.array([[]] * t.num_rows, type=pa.list_(pa.string())))
-        tables.append(t.select([*_EPISODE_COLUMNS, "tasks"]))
+        tables.append(t.select([*_EPISODE_COLUMNS, "tasks", *videos]))
     try:
         return pa.concat_tables(tables, promote_options="permissive")
     except pa.ArrowException as exc:
@@ -246,6 +258,17 @@ def read_lerobot(
 
     episodes = _read_episodes(root)
     rows = episodes.to_pylist()
+    refs: dict[tuple[str, Any, Any], int] = {}
+    for r in rows:
+        for c in r:
+            if c.startswith("videos/") and c.endswith("/chunk_index"):
+                k = c[len("videos/") : -len("/chunk_index")]
+                ref = (k, r[c], r.get(f"videos/{k}/file_index"))
+                refs[ref] = refs.get(ref, 0) + 1
+    by_ep = {}
+    for r in rows:
+        r["_video_refs"] = refs
+        by_ep[r["episode_index"]] = r
     by_file: dict[tuple[int, int], list[dict[str, Any]]] = {}
     for r in rows:
         for c in _EPISODE_COLUMNS:
@@ -300,7 +323,32 @@ def read_lerobot(
                     fps,
                 )
             )
+    out = [e._replace(videos=_videos(root, info, by_ep[e.index])) for e in out]
     out.sort(key=lambda e: e.index)
+    return out
+
+
+def _videos(root: Path, info: dict[str, Any], row: dict[str, Any]) -> dict[str, EpisodeVideo]:
+    """The episode's video features whose file exists (a missing or malformed entry is skipped)."""
+    out: dict[str, EpisodeVideo] = {}
+    template = info.get("video_path")
+    if not isinstance(template, str):
+        return out
+    for key, ft in info["features"].items():
+        if ft.get("dtype") != "video":
+            continue
+        vals = [row.get(f"videos/{key}/{c}") for c in ("chunk_index", "file_index", "from_timestamp", "to_timestamp")]
+        if not (isinstance(vals[0], int) and isinstance(vals[1], int)) or None in vals:
+            continue
+        try:
+            rel = template.format(video_key=key, chunk_index=vals[0], file_index=vals[1])
+        except (KeyError, IndexError, ValueError):
+            continue
+        path = root / rel
+        if rel.startswith("/") or ".." in Path(rel).parts or not path.is_file():
+            continue
+        shared = row["_video_refs"].get((key, vals[0], vals[1]), 1) > 1
+        out[key] = EpisodeVideo(path, float(vals[2]), float(vals[3]), shared)
     return out
 
 

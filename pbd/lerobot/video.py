@@ -15,7 +15,7 @@ from typing import Any
 from pbd.errors import ConfigError, LogFormatError
 from pbd.lerobot.stats import FeatureStats
 
-__all__ = ["MAX_VIDEO_FPS", "VIDEO_KEY", "encode_video", "video_beside", "video_stats"]
+__all__ = ["MAX_VIDEO_FPS", "VIDEO_KEY", "encode_video", "extract_video", "video_beside", "video_stats"]
 
 _STATS_FRAMES = 100
 """Frames sampled (evenly) for a video's statistics."""
@@ -32,6 +32,39 @@ def video_beside(log_path: str | Path) -> Path | None:
     """The MP4 with the log's stem in the log's folder, if there is one."""
     p = Path(log_path).with_suffix(".mp4")
     return p if p.is_file() else None
+
+
+def _ffmpeg(args: list[str], what: str) -> None:
+    import imageio_ffmpeg
+
+    cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-loglevel", "error", "-y", *args]
+    try:
+        run = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    except OSError as exc:
+        raise ConfigError(f"cannot run ffmpeg for {what} ({exc})") from None
+    if run.returncode != 0:
+        detail = (run.stderr.strip().splitlines() or ["unknown error"])[-1]
+        raise LogFormatError(f"{what}: ffmpeg failed ({detail})")
+
+
+def extract_video(src: Path, dst: Path, start: float, end: float, shared: bool) -> Path:
+    """An episode's video ``[start, end)`` [s] of ``src`` as its own MP4 ``dst``.
+
+    A file that holds this episode only (pbd's datasets) is copied byte for byte; a file shared
+    with other episodes (LeRobot concatenates them) is cut and re-encoded (H.264).
+    """
+    import shutil
+
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    if not shared and start == 0.0:
+        shutil.copyfile(src, dst)
+        return dst
+    _ffmpeg(
+        ["-ss", f"{start:.6f}", "-to", f"{end:.6f}", "-i", str(src), "-c:v", "libx264", "-preset", "veryfast",
+         "-pix_fmt", "yuv420p", "-an", str(dst)],
+        str(src),
+    )  # fmt: skip
+    return dst
 
 
 def video_stats(path: Path, n_frames: int) -> FeatureStats:
