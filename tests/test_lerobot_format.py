@@ -163,15 +163,16 @@ def test_loads_with_hf_datasets_like_lerobot(dataset):
     assert np.isclose(row["timestamp"], logs[1].time[5] - logs[1].time[0], atol=1e-6)
 
 
-def test_video_feature_matches_the_frames(tmp_path):
-    """An MP4 beside a 33 Hz log becomes the episode's video, re-encoded at the dataset fps: one frame per frame."""
+@pytest.mark.parametrize("rate", [33.0, 100.0 / 3.0])
+def test_video_feature_matches_the_frames(tmp_path, rate):
+    """An MP4 beside a log becomes the episode's video, re-encoded at the log's rate: one frame per frame."""
     import imageio.v3 as iio
     import imageio_ffmpeg
 
     from pbd.logs import DemoLog
 
     log = load(DEMOS / "screw.h5").slice(0, 100)
-    log = DemoLog(log.time, log.readings, log.layout, meta=log.meta)
+    log = DemoLog(np.arange(100) / rate, log.readings, log.layout, meta={**log.meta, "rate": rate})
     frames = np.zeros((50, 48, 64, 3), dtype=np.uint8)  # 50 frames at 16.5 fps: half the log's rate
     for i in range(50):
         frames[i, :, i % 64] = 255
@@ -183,10 +184,10 @@ def test_video_feature_matches_the_frames(tmp_path):
     assert ft["dtype"] == "video" and ft["shape"] == [48, 64, 3] and ft["info"]["video.fps"] == 33
     mp4 = tmp_path / "ds" / "videos" / "observation.images.scene" / "chunk-000" / "file-000.mp4"
     n, secs = imageio_ffmpeg.count_frames_and_secs(str(mp4))
-    assert n == 100 and abs(secs - 100 / 33) < 0.05
+    assert n == 100 and abs(secs - 100 / rate) < 0.05
     ep = pq.read_table(tmp_path / "ds" / "meta" / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()[0]
     assert ep["videos/observation.images.scene/from_timestamp"] == 0.0
-    assert np.isclose(ep["videos/observation.images.scene/to_timestamp"], 100 / 33)
+    assert np.isclose(ep["videos/observation.images.scene/to_timestamp"], 100 / rate)
     # image statistics as LeRobot keeps them: per channel, shape (3, 1, 1), values in [0, 1]; one white
     # column of 64 on black: mean 1/64 (up to the codec's blur of the edges)
     st = json.loads((tmp_path / "ds" / "meta" / "stats.json").read_text())["observation.images.scene"]

@@ -371,7 +371,7 @@ def _write(
             if vids[i] is not None:
                 vchunk, vfile = divmod(i, CHUNKS_SIZE)
                 rel = VIDEO_PATH.format(video_key=VIDEO_KEY, chunk_index=vchunk, file_index=vfile)
-                info = encode_video(Path(vids[i]), root / rel, fps)
+                info = encode_video(Path(vids[i]), root / rel, log.rate, t)
                 video_info = video_info or info
                 stats[VIDEO_KEY] = video_stats(root / rel, t)
                 all_stats.setdefault(VIDEO_KEY, []).append(stats[VIDEO_KEY])
@@ -380,7 +380,7 @@ def _write(
                         f"videos/{VIDEO_KEY}/chunk_index": vchunk,
                         f"videos/{VIDEO_KEY}/file_index": vfile,
                         f"videos/{VIDEO_KEY}/from_timestamp": 0.0,
-                        f"videos/{VIDEO_KEY}/to_timestamp": float(t) / fps,
+                        f"videos/{VIDEO_KEY}/to_timestamp": float(t) / log.rate,
                     }
                 )
             row["meta/episodes/chunk_index"] = 0

@@ -96,17 +96,24 @@ def video_stats(path: Path, n_frames: int) -> FeatureStats:
     )
 
 
-def encode_video(src: Path, dst: Path, fps: int) -> dict[str, Any]:
-    """Re-encode ``src`` at ``fps`` into ``dst``; return the feature declaration of the video.
+def encode_video(src: Path, dst: Path, rate: float, n_frames: int) -> dict[str, Any]:
+    """Re-encode ``src`` at the log's frame ``rate`` [Hz] into ``dst``; return the video's feature declaration.
+
+    The rate is kept as a fraction (e.g. 100/3 for a 33.33 Hz log), so frame ``k`` of the video
+    sits at ``k / rate``, the ``timestamp`` of data frame ``k`` (the MP4 is taken to start at the
+    log's first frame, as pbd's renders do); frames past the episode's ``n_frames`` are dropped.
 
     Raises
     ------
     LogFormatError
         ``src`` cannot be decoded.
     """
+    from fractions import Fraction
+
     import imageio.v3 as iio
     import imageio_ffmpeg
 
+    fps = Fraction(rate).limit_denominator(1001)
     try:
         meta = iio.immeta(src, plugin="FFMPEG")
     except Exception as exc:  # imageio raises many types for a broken file
@@ -122,7 +129,9 @@ def encode_video(src: Path, dst: Path, fps: int) -> dict[str, Any]:
         "-i",
         str(src),
         "-vf",
-        f"fps={fps}",
+        f"fps={fps.numerator}/{fps.denominator}",
+        "-frames:v",
+        str(int(n_frames)),
         "-c:v",
         "libx264",
         "-preset",
@@ -138,7 +147,7 @@ def encode_video(src: Path, dst: Path, fps: int) -> dict[str, Any]:
         raise ConfigError(f"cannot run ffmpeg to encode {src} ({exc}); pass --no-video") from None
     if run.returncode != 0:
         detail = (run.stderr.strip().splitlines() or ["unknown error"])[-1]
-        raise LogFormatError(f"{src}: ffmpeg could not re-encode it at {fps} fps ({detail})")
+        raise LogFormatError(f"{src}: ffmpeg could not re-encode it at {float(fps):g} fps ({detail})")
     return {
         "dtype": "video",
         "shape": [height, width, 3],
@@ -149,7 +158,7 @@ def encode_video(src: Path, dst: Path, fps: int) -> dict[str, Any]:
             "video.codec": "h264",
             "video.pix_fmt": "yuv420p",
             "video.is_depth_map": False,
-            "video.fps": int(fps),
+            "video.fps": round(float(fps)),
             "video.channels": 3,
             "has_audio": False,
         },
