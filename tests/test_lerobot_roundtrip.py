@@ -234,3 +234,20 @@ def test_non_integer_rate_is_rounded_for_lerobot_and_kept_exactly(tmp_path):
     (ep,) = read_lerobot(tmp_path / "ds")
     assert ep.log.meta["rate"] == rate and ep.log.time[0] == 12.5
     assert_same_log(log, ep.log)
+
+
+@pytest.mark.parametrize("export", ["fscan_insole_60x21.asf", "iscan_finger_28x28.csv"])
+def test_real_tekscan_recordings_round_trip(export, tmp_path):
+    """Real Tekscan exports (955-cell insole in N, float64; 484-cell finger sensor, raw 8-bit: uint8)."""
+    import json
+
+    from pbd.logs import import_tekscan
+
+    log = import_tekscan(Path(__file__).resolve().parent / "data" / "tekscan" / export)
+    save(log, tmp_path / "t.h5")
+    log = load(tmp_path / "t.h5")
+    export_lerobot([log], tmp_path / "ds")
+    info = json.loads((tmp_path / "ds" / "meta" / "info.json").read_text())
+    assert info["features"]["observation.tactile"]["dtype"] == ("float64" if export.endswith(".asf") else "uint8")
+    (ep,) = read_lerobot(tmp_path / "ds")
+    assert_same_log(log, ep.log)
