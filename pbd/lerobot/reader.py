@@ -406,7 +406,8 @@ def _episode(
             except ModelFormatError as exc:
                 raise _fail(str(exc)) from None
     else:
-        tasks = [t for t in (row.get("tasks") or []) if isinstance(t, str)]
+        raw = row.get("tasks") or []
+        tasks = [raw] if isinstance(raw, str) else [t for t in raw if isinstance(t, str)]
         meta = {"device": lay.name, "task": "; ".join(tasks), "source": f"lerobot:{root}", "rate": fps}
         for name in extra:
             fshape = tuple(int(n) for n in info["features"][name]["shape"])
