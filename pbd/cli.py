@@ -71,11 +71,15 @@ COMMAND_MODULES = (
     "pbd.pipeline_commands",  # run
     "pbd.batch.commands",  # batch
     "pbd.viz.commands",  # view
+    "pbd.lerobot.commands",  # export lerobot (import lerobot is registered under `import`)
 )
 """Command modules, in the order of ``pbd --help`` (modules only in :data:`COMMANDS` come after)."""
 
 COMMANDS: dict[str, tuple[str, str]] = {
-    "import": ("pbd.logs.commands", "import a recorded demo (CSV, Tekscan ASCII export) into a .h5 log"),
+    "import": (
+        "pbd.logs.commands",
+        "import a recorded demo (CSV, Tekscan ASCII export, LeRobot v3 dataset) into .h5 logs",
+    ),
     "info": ("pbd.logs.commands", "one-screen summary of a .h5 log"),
     "layout": (
         "pbd.logs.commands",
@@ -123,6 +127,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "pbd.viz.commands",
         "write a rerun recording (.rrd) of a demo or execution log, or open it in the rerun viewer",
     ),
+    "export": ("pbd.lerobot.commands", "export logs to another ecosystem's format (LeRobot v3)"),
 }
 """Subcommand name -> (module whose ``register(subparsers)`` adds it, one-line help)."""
 

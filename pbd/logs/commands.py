@@ -129,7 +129,9 @@ def _cmd_layout(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add ``import``, ``info`` and ``layout`` to the ``pbd`` parser."""
-    imp = subparsers.add_parser("import", help="import a recorded demo (CSV, Tekscan ASCII export) into a .h5 log")
+    imp = subparsers.add_parser(
+        "import", help="import a recorded demo (CSV, Tekscan ASCII export, LeRobot v3 dataset) into .h5 logs"
+    )
     isub = imp.add_subparsers(dest="import_format", metavar="FORMAT", required=True)
 
     c = isub.add_parser(
@@ -164,6 +166,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     t.add_argument("--subject", help="subject id stored in meta")
     t.add_argument("--force", action="store_true", help="overwrite an existing output")
     t.set_defaults(func=_cmd_import_tekscan)
+
+    from pbd.lerobot.commands import register_import  # no heavy imports: pyarrow loads in the handler
+
+    register_import(isub)
 
     i = subparsers.add_parser("info", help="one-screen summary of a .h5 log")
     i.add_argument("log", metavar="LOG.h5")
