@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import copy
 import numbers
 import os
 from pathlib import Path
@@ -22,6 +23,7 @@ from pbd.segmentation.em import EM_SCHEMA, EMSegmenter
 __all__ = ["METHODS", "MODEL_SCHEMAS", "load_model", "segment"]
 
 METHODS = ("cfi", "raw", "tactile")
+SMOOTHINGS = ("hmm", "none")
 TACTILE_SCHEMA = "pbd.tactile-classifier/1"
 MODEL_SCHEMAS = (EM_SCHEMA, TACTILE_SCHEMA)
 
@@ -66,7 +68,7 @@ def segment(
     *,
     method: str = "cfi",
     k: int | str = 2,
-    smoothing: str = "hmm",
+    smoothing: str | None = None,
     model: Any = None,
     random_state: int | None = 0,
     source: str | None = None,
@@ -82,8 +84,10 @@ def segment(
         tactile classifier (needs ``model``).
     k : int or "auto"
         Number of primitives for a new EM fit.
-    smoothing : {"hmm", "none"}
-        Sticky-HMM decoding or per-frame labels (new EM fit only; a given model keeps its own).
+    smoothing : {"hmm", "none"} or None
+        Sticky-HMM decoding or per-frame / per-window labels. None: "hmm" for a new EM fit, the
+        model's own setting for a given model. Given with a model (EM or tactile), it overrides
+        the model's stored setting (the model is copied, the caller's object is not changed).
     model : str, path, EMSegmenter or TactilePrimitiveClassifier, optional
         Apply this fitted model instead of fitting (``--model``).
     random_state : int
@@ -97,6 +101,8 @@ def segment(
     """
     if method not in METHODS:
         raise SegmentationError(f"unknown method {method!r}; valid: {list(METHODS)}")
+    if smoothing is not None and smoothing not in SMOOTHINGS:
+        raise SegmentationError(f"unknown smoothing {smoothing!r}; valid: {list(SMOOTHINGS)}")
     if random_state is not None and not (
         isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool) and 0 <= random_state < 2**32
     ):
@@ -148,7 +154,11 @@ def _segment(
                 "then --model model.json"
             )
         model = EMSegmenter(
-            n_primitives=k, features=method, smoothing=smoothing, random_state=random_state, **em_params
+            n_primitives=k,
+            features=method,
+            smoothing="hmm" if smoothing is None else smoothing,
+            random_state=random_state,
+            **em_params,
         )
         X = model.log_features(log)
         model.fit_log(log, X=X)
@@ -157,6 +167,9 @@ def _segment(
         got = _model_method(model)
         if (method == "tactile" and got != "tactile") or (method != "tactile" and got == "tactile"):
             raise SegmentationError(f"--method {method} does not match the model given (a {got!r} model)")
+        if smoothing is not None and smoothing != model.smoothing:
+            model = copy.copy(model)  # shallow: fitted arrays shared, the caller's model unchanged
+            model.smoothing = smoothing
         seq = model.sequence(log, source=source)
     if source is not None:
         seq.source = source

@@ -43,7 +43,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--method", choices=("cfi", "raw", "tactile"), default="cfi", help="default cfi")
     p.add_argument("--k", type=_k, default=2, metavar="K|auto", help="number of primitives, or auto (default 2)")
     p.add_argument(
-        "--smoothing", choices=("hmm", "none"), default="hmm", help="HMM decoding or per-frame (default hmm)"
+        "--smoothing",
+        choices=("hmm", "none"),
+        default=None,
+        help="hmm: sticky-HMM / frame-rate decoding; none: per-frame MAP (EM) or 500 ms window MAP (tactile). "
+        "Default: hmm for a new fit, the model's stored setting with --model (given, it overrides the model's)",
     )
     p.add_argument("--features", choices=("cfi", "raw"), default=None, help="EM features (overrides --method cfi|raw)")
     p.add_argument(

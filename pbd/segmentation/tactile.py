@@ -125,7 +125,7 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
         window: float = 0.5,
         thresholds: tuple[float, float] = (10, 190),
         alpha: float = 1.0,
-        smoothing: str = "none",
+        smoothing: str = "hmm",
         dwell: float = 1.0,
     ) -> None:
         self.window = window

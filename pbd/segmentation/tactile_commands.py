@@ -40,8 +40,9 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--smoothing",
         choices=("none", "hmm"),
-        default="none",
-        help="decoding stored in the model: window MAP (paper) or frame-rate HMM (default none)",
+        default="hmm",
+        help="decoding stored in the model: window MAP (paper) or frame-rate HMM (default hmm; "
+        "`pbd segment --smoothing` overrides it)",
     )
     p.add_argument("--dwell", type=float, default=1.0, metavar="S", help="expected primitive duration for hmm [s]")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")

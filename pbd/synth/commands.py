@@ -1,4 +1,5 @@
-"""``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N]``, ``pbd synth --list``."""
+"""``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N] [--rate HZ]
+[--family tune|heldout|wide]``, ``pbd synth --list``."""
 
 from __future__ import annotations
 
@@ -37,6 +38,16 @@ def register(subparsers: Any) -> None:
         metavar="N",
         help="perform the protocol's rotations N times (screw; e.g. 80 for a one-hour benchmark log)",
     )
+    p.add_argument(
+        "--rate", type=float, default=None, metavar="HZ", help="frame rate [Hz] (default: the device's, 33 prism / 500 glove)"
+    )
+    p.add_argument(
+        "--family",
+        choices=("tune", "heldout", "wide"),
+        default=None,
+        help="draw the generator settings (ramps, drift, sensor artefacts, rate, annotator, glove) from this "
+        "family per seed (docs/synth.md; default: the embedded demos' settings)",
+    )
     p.add_argument("--list", action="store_true", help="list the tasks and exit")
     p.set_defaults(func=run)
 
@@ -60,6 +71,12 @@ def run(args: argparse.Namespace) -> int:
         kw["duration_scale"] = args.duration_scale
     if args.repeats is not None:
         kw["repeats"] = args.repeats
+    if args.rate is not None:
+        if not (math.isfinite(args.rate) and 1.0 <= args.rate <= 10000.0):
+            raise ConfigError(f"--rate must be a frame rate in [1, 10000] Hz, got {args.rate}")
+        kw["rate"] = args.rate
+    if args.family is not None:
+        kw["family"] = args.family
     from pbd._io import check_output_path
     from pbd.logs import save
 

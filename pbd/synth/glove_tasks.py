@@ -49,6 +49,7 @@ from pbd.errors import ConfigError
 from pbd.logs.demo_log import DemoLog
 from pbd.sensing.glove import FARIA_REGIONS, GLOVE_RATE_HZ, GLOVE_SATURATION, tekscan_grip_glove
 from pbd.sensing.layout import SensorLayout
+from pbd.synth.settings import DemoSettings, resolve_settings, settings_rng
 
 __all__ = [
     "GRASP_PRIMITIVES",
@@ -148,6 +149,7 @@ _SPIKE_P = 0.0002  # per frame and unloaded element
 _SPIKE_FRAMES = 10  # flicker duration [frames]
 _NOISE_PERIOD = 0.02  # [s]
 _SUBJECT_STREAM = 0x61_0E  # rng stream of the subject parameters
+_GLOVE_MAKE_STREAM = 0x6C0E  # rng stream of another glove make's layout
 _TASK_STREAM = {"glove-training": 1, "mug-reorientation": 2, "mug-displacement": 3}
 
 
@@ -226,13 +228,16 @@ def _render(
     task: str,
     *,
     isolated: bool,
-    rate: float = GLOVE_RATE_HZ,
+    settings: DemoSettings | None = None,
 ) -> DemoLog:
     """Synthesize a log of consecutive ``(label, duration [s])`` phases.
 
     ``isolated``: every phase is a separate run that starts and ends without contact (training);
-    otherwise consecutive grasps cross-fade into each other.
+    otherwise consecutive grasps cross-fade into each other. ``settings`` (default: the
+    embedded demos') give the rate, the onset range, the annotator and the glove layout.
     """
+    settings = DemoSettings() if settings is None else settings
+    rate = GLOVE_RATE_HZ if settings.rate is None else float(settings.rate)
     layout = tekscan_grip_glove()
     subject = _make_subject(seed)
     rng = np.random.default_rng([int(seed), _TASK_STREAM[task]])
@@ -258,7 +263,7 @@ def _render(
         if prev_grasp:
             r0, r1 = s - 0.5 * _CROSSFADE, s + 0.5 * _CROSSFADE
         else:
-            r0, r1 = s, s + rng.uniform(*_ONSET)
+            r0, r1 = s, s + rng.uniform(*settings.glove_onset)
         if next_grasp:
             f0, f1 = e - 0.5 * _CROSSFADE, e + 0.5 * _CROSSFADE
         else:
@@ -284,14 +289,19 @@ def _render(
     noise = (1.0 - frac) * knot_noise[i0] + frac * knot_noise[i0 + 1]
     noisy = clean + loaded * noise
     # unloaded elements: rare short flickers of 1-3 counts
-    spike_start = (~loaded) & (rng.random(clean.shape) < _SPIKE_P)
+    spike_start = (~loaded) & (rng.random(clean.shape) < _SPIKE_P * (GLOVE_RATE_HZ / rate))
     spikes = np.zeros(clean.shape)
     spikes[spike_start] = rng.integers(1, 4, int(spike_start.sum()))
-    width = _SPIKE_FRAMES
+    width = max(1, round(_SPIKE_FRAMES * rate / GLOVE_RATE_HZ))
     c = np.cumsum(np.concatenate([np.zeros((1, clean.shape[1])), spikes]), axis=0)
     held = c[width:] - c[:-width]
     noisy += np.concatenate([c[1:width], held])[: clean.shape[0]] * (~loaded)
     readings = np.clip(np.rint(noisy), 0.0, GLOVE_SATURATION)
+    if settings.label_jitter > 0 or settings.label_bias > 0:
+        labels = _annotate(labels, t, settings, settings_rng(seed, 3))
+    if settings.glove_layout != "faria":
+        layout, columns = other_glove(int(settings.glove_layout.removeprefix("other")))
+        readings = readings[:, columns]
     if isolated:
         for i, r in enumerate(records):
             r["run"] = i % _TRAINING_RUNS
@@ -305,7 +315,74 @@ def _render(
         "protocol": "Faria Ch. 5, Sec. 5.7",
         "runs" if isolated else "phases": records,
     }
+    if not settings.is_default or settings.rate is not None:
+        meta["generator_settings"] = settings.to_dict()
     return DemoLog(time=t, readings=readings, layout=layout, labels=labels, meta=meta)
+
+
+def _annotate(
+    labels: NDArray[np.str_], t: NDArray[np.float64], settings: DemoSettings, rng: np.random.Generator
+) -> NDArray[np.str_]:
+    """Labels (T,) with every switch moved by N(label_bias, label_jitter) [s], as an annotator places them."""
+    change = np.flatnonzero(labels[1:] != labels[:-1]) + 1
+    if change.size == 0:
+        return labels
+    rate = 1.0 / float(np.median(np.diff(t))) if t.size > 1 else 1.0
+    bounds = np.concatenate([[0], change, [labels.size]])
+    shift = np.rint(rng.normal(settings.label_bias, settings.label_jitter, change.size) * rate).astype(np.int64)
+    new = bounds.copy()
+    for i in range(1, bounds.size - 1):
+        new[i] = min(max(bounds[i] + shift[i - 1], new[i - 1] + 1), bounds[i + 1] - 1)
+    out = labels.copy()
+    for i in range(bounds.size - 1):
+        out[new[i] : new[i + 1]] = labels[bounds[i]]
+    return out
+
+
+def other_glove(make: int) -> tuple[SensorLayout, NDArray[np.int64]]:
+    """Glove make number ``make`` (>= 1; the same number is the same glove for every subject):
+    (layout, columns) with ``columns`` (N',) the elements of Faria's 360-element layout it keeps,
+    in its own order.
+
+    Every region keeps 40-100 % of its elements (at least 2, a random subset), the regions are
+    stored in a random order and named ``"zone{k:02d}"`` (k = position in that order), the
+    elements ``"zone{k:02d}_{j:02d}"``. Geometry, normals and per-element gains are the kept
+    elements' own.
+    """
+    rng = np.random.default_rng([int(make), _GLOVE_MAKE_STREAM])
+    base = tekscan_grip_glove()
+    idx = base.region_indices()
+    order = rng.permutation(len(FARIA_REGIONS))
+    columns: list[NDArray[np.int64]] = []
+    names: list[str] = []
+    regions: list[str] = []
+    for k, r in enumerate(order):
+        el = np.asarray(idx[FARIA_REGIONS[int(r)]], dtype=np.int64)
+        keep = max(2, round(el.size * rng.uniform(0.4, 1.0)))
+        sel = np.sort(rng.choice(el, size=min(keep, el.size), replace=False))
+        columns.append(sel)
+        zone = f"zone{k:02d}"
+        names += [f"{zone}_{j:02d}" for j in range(sel.size)]
+        regions += [zone] * sel.size
+    cols = np.concatenate(columns)
+    gain = np.asarray(base.calibration.gain)[cols] if base.calibration is not None else None  # type: ignore[union-attr]
+    from pbd.sensing.layout import Calibration
+
+    obj = dict(base.object or {})
+    obj["regions"] = [f"zone{k:02d}" for k in range(len(order))]
+    layout = SensorLayout(
+        name=f"synthetic-glove-{int(make)}",
+        names=tuple(names),
+        positions=base.positions[cols],
+        normals=base.normals[cols],
+        regions=tuple(regions),
+        reading_units=base.reading_units,
+        saturation=base.saturation,
+        torque_origin=np.zeros(3),
+        calibration=None if gain is None else Calibration(gain=gain, offset=np.zeros(())),
+        object=obj,
+    )
+    return layout, cols
 
 
 def _check_kw(task: str, kw: dict[str, Any], allowed: tuple[str, ...] = ()) -> None:
@@ -316,6 +393,12 @@ def _check_kw(task: str, kw: dict[str, Any], allowed: tuple[str, ...] = ()) -> N
         )
 
 
+def _settings(seed: int, task: str, kw: dict[str, Any], allowed: tuple[str, ...] = ()) -> DemoSettings:
+    """Check the options of a glove task and resolve its generator settings (settings/family/rate)."""
+    _check_kw(task, kw, (*allowed, "settings", "family", "rate"))
+    return resolve_settings(seed, kw.get("settings"), kw.get("family"), kw.get("rate"), device="glove")
+
+
 def glove_training(seed: int = 0, **kw: Any) -> DemoLog:
     """Training period of Sec. 5.7.2: 5 runs of each primitive P1..P7, back to back, ~1.5 s each.
 
@@ -324,10 +407,10 @@ def glove_training(seed: int = 0, **kw: Any) -> DemoLog:
     DemoLog
         ~26k frames x 360 elements at 500 Hz, labels "P1".."P7", ``meta["runs"]`` the 35 runs.
     """
-    _check_kw("glove-training", kw)
+    settings = _settings(seed, "glove-training", kw)
     rng = np.random.default_rng([int(seed), _TASK_STREAM["glove-training"], 0])
     phases = [(p, float(rng.uniform(*_RUN_DURATION))) for p in GRASP_PRIMITIVES for _ in range(_TRAINING_RUNS)]
-    return _render(phases, seed, "glove-training", isolated=True)
+    return _render(phases, seed, "glove-training", isolated=True, settings=settings)
 
 
 def mug_reorientation(seed: int = 0, **kw: Any) -> DemoLog:
@@ -336,7 +419,7 @@ def mug_reorientation(seed: int = 0, **kw: Any) -> DemoLog:
     Phase durations [s] (per seed): reach U(1.0, 1.6), pinch U(0.9, 1.5), turn U(1.0, 1.6),
     release U(0.8, 1.3).
     """
-    _check_kw("mug-reorientation", kw, ("n_cycles",))
+    settings = _settings(seed, "mug-reorientation", kw, ("n_cycles",))
     n_cycles = int(kw.get("n_cycles", 3))
     if n_cycles < 1:
         raise ConfigError(f"synth task 'mug-reorientation': n_cycles must be >= 1, got {n_cycles}")
@@ -348,7 +431,7 @@ def mug_reorientation(seed: int = 0, **kw: Any) -> DemoLog:
             ("P5", float(rng.uniform(1.0, 1.6))),
             ("P7", float(rng.uniform(0.8, 1.3))),
         ]
-    return _render(phases, seed, "mug-reorientation", isolated=False)
+    return _render(phases, seed, "mug-reorientation", isolated=False, settings=settings)
 
 
 def mug_displacement(seed: int = 0, **kw: Any) -> DemoLog:
@@ -356,11 +439,11 @@ def mug_displacement(seed: int = 0, **kw: Any) -> DemoLog:
 
     Phase durations [s] (per seed): reach U(1.0, 1.6), power grasp U(2.5, 3.5), put down U(1.5, 2.5).
     """
-    _check_kw("mug-displacement", kw)
+    settings = _settings(seed, "mug-displacement", kw)
     rng = np.random.default_rng([int(seed), _TASK_STREAM["mug-displacement"], 0])
     phases = [
         ("P7", float(rng.uniform(1.0, 1.6))),
         ("P3", float(rng.uniform(2.5, 3.5))),
         ("P5", float(rng.uniform(1.5, 2.5))),
     ]
-    return _render(phases, seed, "mug-displacement", isolated=False)
+    return _render(phases, seed, "mug-displacement", isolated=False, settings=settings)

@@ -32,6 +32,7 @@ from pbd.logs.demo_log import DemoLog
 from pbd.sensing.prism import PRISM_RATE_HZ, matsuo_prism
 from pbd.synth.grasps import Contact, Grasp
 from pbd.synth.sensor_model import FlexiForceModel
+from pbd.synth.settings import DemoSettings, ramp, resolve_settings, settings_rng
 from pbd.synth.subject import Subject, streams
 from pbd.synth.timeline import ForceTrajectory, Phase, phase_bounds, render_log, smoothstep, tremor
 
@@ -128,6 +129,9 @@ def screw_task(
     duration_scale: float = 1.0,
     repeats: int = 1,
     sensor: FlexiForceModel | None = None,
+    settings: DemoSettings | None = None,
+    family: str | None = None,
+    rate: float | None = None,
 ) -> DemoLog:
     """Synthesize the screw task of Matsuo IV-A for subject ``seed``.
 
@@ -142,11 +146,18 @@ def screw_task(
         on a new permutation of the faces; e.g. 80 for a one-hour benchmark log.
     sensor : FlexiForceModel, optional
         Pad model; default :class:`FlexiForceModel` with the subject session's noise level.
+    settings : DemoSettings, optional
+        Generator settings (rate, ramps, drift, sensor artefacts, annotator); default: the
+        demonstrator of the embedded demos.
+    family : str, optional
+        Draw the settings from this family of :data:`pbd.synth.settings.FAMILIES` (per seed).
+    rate : float, optional
+        Frame rate [Hz] (overrides the settings'; default 33 Hz).
 
     Returns
     -------
     DemoLog
-        60 readings [N] at 33 Hz, labels in :data:`SCREW_LABELS`, ``meta["steps"]`` the phases with
+        60 readings [N] at 33 Hz (or ``rate``), labels in :data:`SCREW_LABELS`, ``meta["steps"]`` the phases with
         paper step, rotation number, base face and faces touched.
     """
     if not duration_scale > 0:
@@ -154,7 +165,10 @@ def screw_task(
     if int(repeats) != repeats or repeats < 1:
         raise ConfigError(f"synth task 'screw': repeats must be an integer >= 1, got {repeats!r}")
     repeats = int(repeats)
-    rate = PRISM_RATE_HZ
+    settings = resolve_settings(seed, settings, family, rate, device="prism")
+    rate = PRISM_RATE_HZ if settings.rate is None else float(settings.rate)
+    t_lo, t_hi = settings.transition
+    shape_rng = settings_rng(seed, 2)
     layout = matsuo_prism()
     st = streams(seed)
     subject = Subject.draw(seed, st.subject)
@@ -184,9 +198,9 @@ def screw_task(
             if repeats > 1:
                 info["cycle"] = cycle + 1
             info.update(base_face=grasp.base_face, faces=sorted(set(grasp.faces())))
-            phases.append(Phase("approach", dur(0.2, 0.5, True), {"paper_step": paper_rot, **info}))
+            phases.append(Phase("approach", dur(t_lo, t_hi, True), {"paper_step": paper_rot, **info}))
             phases.append(Phase(direction, dur(2.5, 4.5), {"paper_step": paper_rot, **info}))
-            phases.append(Phase("release", dur(0.2, 0.5, True), {"paper_step": paper_rot, **info}))
+            phases.append(Phase("release", dur(t_lo, t_hi, True), {"paper_step": paper_rot, **info}))
             phases.append(Phase("noncontact", dur(1.5, 3.0), {"paper_step": paper_nc}))
     bounds = phase_bounds(phases, rate)
     n = int(bounds[-1])
@@ -202,10 +216,13 @@ def screw_task(
         fps = grasp.footprints(layout)
         level = rng.uniform(0.45, 0.7)
         phase0 = rng.uniform(0, 2 * np.pi)
+        shape = settings.ramp_shapes[int(shape_rng.integers(len(settings.ramp_shapes)))]
         for c, contact in enumerate(grasp.contacts):
-            act = _rotation_activation(contact, direction, local, hi - lo, level, phase0, subject, rate, rng)
+            act = _rotation_activation(
+                contact, direction, local, hi - lo, level, phase0, subject, rate, rng, shape=shape, settings=settings
+            )
             own = tremor(hi - lo, rate, noise)
-            act = act * (1.0 + subject.tremor * (common[lo:hi] + own) / np.sqrt(2.0))
+            act = act * (1.0 + settings.tremor_scale * subject.tremor * (common[lo:hi] + own) / np.sqrt(2.0))
             traj.add(fps[c], act, start=lo)
     forces = traj.pad_forces(rate)
     return render_log(
@@ -220,6 +237,7 @@ def screw_task(
         pads=pads,
         noise_rng=noise,
         rate=rate,
+        settings=settings,
         extra_meta={
             "protocol": "Matsuo 2009 IV-A screw task (7 steps; 3 clockwise, 3 counterclockwise rotations"
             + (f", performed {repeats} times)" if repeats > 1 else ")"),
@@ -241,9 +259,16 @@ def _rotation_activation(
     subject: Subject,
     rate: float,
     rng: np.random.Generator,
+    *,
+    shape: str = "smoothstep",
+    settings: DemoSettings | None = None,
 ) -> NDArray[np.float64]:
     """Activation (n_frames,) of one contact over a local window of frames: approach [a0, r0),
-    rotation [r0, l0), release [l0, l1), zero elsewhere (the margins)."""
+    rotation [r0, l0), release [l0, l1), zero elsewhere (the margins).
+
+    ``shape`` is the ramp of approach and release (:func:`pbd.synth.settings.ramp`); with
+    ``"overshoot"`` the grip overshoots by ``settings.overshoot`` at the start of the rotation."""
+    settings = DemoSettings() if settings is None else settings
     a0, r0, l0, l1 = frames
     early = contact.digit in _EARLY
     act = np.zeros(n_frames)
@@ -251,7 +276,7 @@ def _rotation_activation(
     n_a = r0 - a0
     u = (np.arange(n_a) + 1.0) / n_a
     onset = rng.uniform(0.0, 0.25) if early else rng.uniform(0.35, 0.7)
-    act[a0:r0] = level * smoothstep((u - onset) / (1.0 - onset))
+    act[a0:r0] = level * ramp((u - onset) / (1.0 - onset), shape)
     # rotation: grip rises to full in ~0.25 s, direction share, twisting strokes (thumb in antiphase)
     n_r = l0 - r0
     t = np.arange(n_r) / rate
@@ -260,12 +285,14 @@ def _rotation_activation(
     grip = level + (1.0 - level) * rise
     stroke_phase = phase0 + (np.pi if contact.digit.startswith("thumb") else 0.0)
     strokes = 1.0 + 0.12 * rise * np.sin(2 * np.pi * t / subject.stroke_period + stroke_phase)
-    drift = 1.0 + 0.05 * np.sin(2 * np.pi * t / rng.uniform(4.0, 8.0) + rng.uniform(0, 2 * np.pi))
+    if shape == "overshoot" and settings.overshoot > 0:  # peaks at ~0.25 s, settles by ~0.6 s
+        grip = grip + settings.overshoot * np.sin(np.pi * np.clip(t / 0.5, 0.0, 1.0)) ** 2
+    drift = 1.0 + settings.hold_drift * np.sin(2 * np.pi * t / rng.uniform(4.0, 8.0) + rng.uniform(0, 2 * np.pi))
     act[r0:l0] = grip * w_dir * strokes * drift
     # release: fingertips and phalanges let go first, palm and thumb base last
     end_level = act[l0 - 1]
     n_l = l1 - l0
     u = (np.arange(n_l) + 1.0) / n_l
     finish = rng.uniform(0.7, 1.0) if early else rng.uniform(0.3, 0.6)
-    act[l0:l1] = end_level * (1.0 - smoothstep(u / finish))
+    act[l0:l1] = end_level * (1.0 - ramp(u / finish, shape))
     return act

@@ -33,6 +33,8 @@ __all__ = [
     "FlexiForceModel",
     "PadErrors",
     "hysteresis_play",
+    "neighbour_matrix",
+    "session_artefacts",
     "static_response",
 ]
 
@@ -181,3 +183,57 @@ class FlexiForceModel:
             y = np.round(y / q) * q
             y = np.minimum(y, self.saturation)
         return y
+
+
+def neighbour_matrix(positions: NDArray[np.float64], normals: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(N, N) 0/1 adjacency of pads on the same face (normals within 8°) closer than 1.5 x the
+    smallest pad spacing: the pads a pad's wiring and film can cross-talk to."""
+    P = np.asarray(positions, dtype=np.float64)
+    Nn = np.asarray(normals, dtype=np.float64)
+    d = np.linalg.norm(P[:, None, :] - P[None, :, :], axis=2)
+    same = (Nn @ Nn.T) > np.cos(np.radians(8.0))
+    off = d[d > 1e-9]
+    if off.size == 0:
+        return np.zeros_like(d)
+    adj = same & (d > 1e-9) & (d < 1.5 * float(off.min()))
+    return adj.astype(np.float64)
+
+
+def session_artefacts(
+    forces: NDArray[np.float64],
+    positions: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    *,
+    gain_spread: float,
+    zero_drift: float,
+    cross_talk: float,
+    rng: np.random.Generator,
+) -> NDArray[np.float64]:
+    """True pad forces (T, N) [N] as this session's device sees them before the pad model.
+
+    * per-pad gain ``exp(N(0, gain_spread))`` (a device calibrated less well than the datasheet);
+    * cross-talk: every pad also reads ``cross_talk`` x the force of each neighbouring pad
+      (:func:`neighbour_matrix`);
+    * zero drift: a slow random walk per pad (1000 steps over the recording, linearly
+      interpolated), rescaled so its largest excursion is ``zero_drift`` x U(0.3, 1) [N].
+
+    All three are zero by default (:class:`pbd.synth.settings.DemoSettings`), and then the input
+    is returned unchanged without drawing from ``rng``.
+    """
+    F = np.asarray(forces, dtype=np.float64)
+    if gain_spread == 0 and zero_drift == 0 and cross_talk == 0:
+        return F
+    T, N = F.shape
+    out = F * np.exp(rng.normal(0.0, gain_spread, N))[None, :]
+    if cross_talk > 0:
+        out = out + cross_talk * (out @ neighbour_matrix(positions, normals))
+    if zero_drift > 0 and T > 1:
+        knots = min(1000, T)
+        walk = np.cumsum(rng.normal(0.0, 1.0, (knots, N)), axis=0)
+        walk -= walk[0]
+        peak = np.max(np.abs(walk), axis=0)
+        walk *= (zero_drift * rng.uniform(0.3, 1.0, N) / np.where(peak > 0, peak, 1.0))[None, :]
+        tk = np.linspace(0.0, 1.0, knots)
+        t = np.linspace(0.0, 1.0, T)
+        out = out + np.stack([np.interp(t, tk, walk[:, j]) for j in range(N)], axis=1)
+    return out

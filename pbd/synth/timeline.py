@@ -21,7 +21,8 @@ from scipy import signal
 
 from pbd.logs.demo_log import DemoLog
 from pbd.sensing.layout import SensorLayout
-from pbd.synth.sensor_model import FlexiForceModel, PadErrors
+from pbd.synth.sensor_model import FlexiForceModel, PadErrors, session_artefacts
+from pbd.synth.settings import DemoSettings, annotate_bounds, settings_rng
 from pbd.synth.subject import Subject
 
 __all__ = [
@@ -134,16 +135,36 @@ def render_log(
     noise_rng: np.random.Generator,
     rate: float,
     extra_meta: dict[str, Any] | None = None,
+    settings: DemoSettings | None = None,
 ) -> DemoLog:
-    """Sensor model + labels + meta -> a validated :class:`DemoLog`."""
+    """Sensor model + labels + meta -> a validated :class:`DemoLog`.
+
+    ``settings`` (default :class:`DemoSettings`) adds the session's sensor artefacts
+    (:func:`pbd.synth.sensor_model.session_artefacts`) before the pad model and places the labels
+    as an annotator would (:func:`pbd.synth.settings.annotate_bounds`); ``meta["steps"]`` keep the
+    generator's own switch frames. Non-default settings are recorded in ``meta["generator_settings"]``.
+    """
+    settings = DemoSettings() if settings is None else settings
     n = int(bounds[-1])
     time = np.arange(n, dtype=np.float64) / rate
+    srng = settings_rng(seed, 1)
+    forces = session_artefacts(
+        forces,
+        layout.positions,
+        layout.normals,
+        gain_spread=settings.gain_spread,
+        zero_drift=settings.zero_drift,
+        cross_talk=settings.cross_talk,
+        rng=srng,
+    )
     readings = sensor.apply(forces, pads, noise_rng)
     labels = np.empty(n, dtype=object)
+    annotated = annotate_bounds(bounds, settings, rate, srng)
+    for i, ph in enumerate(phases):
+        labels[int(annotated[i]) : int(annotated[i + 1])] = ph.label
     steps = []
     for i, ph in enumerate(phases):
         i0, i1 = int(bounds[i]), int(bounds[i + 1])
-        labels[i0:i1] = ph.label
         steps.append(
             {
                 "index": i,
@@ -177,5 +198,7 @@ def render_log(
     }
     if extra_meta:
         meta.update(extra_meta)
+    if not settings.is_default or settings.rate is not None:
+        meta["generator_settings"] = settings.to_dict()
     log = DemoLog(time=time, readings=readings, layout=layout, labels=labels.astype(str), meta=meta)
     return log.validate(where=f"pbd.synth {task} seed={seed}")

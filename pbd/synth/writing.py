@@ -41,6 +41,7 @@ from pbd.logs.demo_log import DemoLog
 from pbd.sensing.prism import PRISM_MASS, PRISM_RATE_HZ, matsuo_prism
 from pbd.synth.grasps import Contact, Grasp
 from pbd.synth.sensor_model import FlexiForceModel
+from pbd.synth.settings import DemoSettings, resolve_settings
 from pbd.synth.subject import Subject, streams
 from pbd.synth.timeline import ForceTrajectory, Phase, phase_bounds, render_log, smoothstep, tremor
 
@@ -155,6 +156,9 @@ def writing_task(
     *,
     duration_scale: float = 1.0,
     sensor: FlexiForceModel | None = None,
+    settings: DemoSettings | None = None,
+    family: str | None = None,
+    rate: float | None = None,
 ) -> DemoLog:
     """Synthesize the writing task of Matsuo IV-B for subject ``seed``.
 
@@ -166,6 +170,10 @@ def writing_task(
         Multiplies every step duration (> 0).
     sensor : FlexiForceModel, optional
         Pad model; default with the subject session's noise level.
+    settings, family, rate
+        Generator settings, or a family to draw them from, and a frame rate override, as for
+        :func:`pbd.synth.screw.screw_task` (the writing task uses the rate, tremor scale, sensor
+        artefacts and annotator; its ramps are the task's own).
 
     Returns
     -------
@@ -175,7 +183,8 @@ def writing_task(
     """
     if not duration_scale > 0:
         raise ConfigError(f"duration_scale must be > 0, got {duration_scale!r}")
-    rate = PRISM_RATE_HZ
+    settings = resolve_settings(seed, settings, family, rate, device="prism")
+    rate = PRISM_RATE_HZ if settings.rate is None else float(settings.rate)
     layout = matsuo_prism()
     st = streams(seed)
     subject = Subject.draw(seed, st.subject)
@@ -229,7 +238,7 @@ def writing_task(
             act = act * (1.0 + tremor_amp * (common + own) / np.sqrt(2.0))
             traj.add(fps[c], act)
 
-    tremor_amp = np.full(n, subject.tremor)
+    tremor_amp = np.full(n, settings.tremor_scale * subject.tremor)
     for step in (7, 9, 11):  # moving the tip: more tremor
         tremor_amp[bounds[s(step)] : bounds[s(step) + 1]] *= 1.6
 
@@ -318,6 +327,7 @@ def writing_task(
         pads=pads,
         noise_rng=noise,
         rate=rate,
+        settings=settings,
         extra_meta={
             "protocol": "Matsuo 2009 IV-B writing task (16 steps in 8 groups I-VIII)",
             "labels": list(WRITING_GROUPS),
