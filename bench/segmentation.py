@@ -67,8 +67,12 @@ def _stat(values: list[float]) -> str:
     return f"mean {np.mean(values):.3f} min {np.min(values):.3f} max {np.max(values):.3f}"
 
 
-def reproduce(seeds: list[int], auto: bool) -> None:
-    """Matsuo 2009 Sec. IV on synthetic subjects ``seeds``: one line per claim."""
+def reproduce(seeds: list[int], auto: bool, family: str | None = None) -> None:
+    """Matsuo 2009 Sec. IV on synthetic subjects ``seeds``: one line per claim.
+
+    ``family``: the logs' generator settings are drawn per seed from that family of
+    :data:`pbd.synth.settings.FAMILIES` (``tune`` for choosing methods, ``heldout`` for reporting).
+    """
     from pbd.segmentation import evaluate_labels
 
     def acc(m: EMSegmenter, log: DemoLog, **kw: object) -> dict:
@@ -77,8 +81,11 @@ def reproduce(seeds: list[int], auto: bool) -> None:
     rows: dict[str, list[float]] = {}
     third_ok: dict[str, int] = {}
     autos: dict[str, list[int]] = {"screw": [], "writing": []}
+    fam = {} if family is None else {"family": family}
+    rates: list[float] = []
     for seed in seeds:
-        log = TASKS["screw"](seed=seed)
+        log = TASKS["screw"](seed=seed, **fam)
+        rates.append(log.rate)
         m2 = EMSegmenter(2).fit_log(log)
         r = acc(m2, log, label_map=ROT, ignore=TRANS)
         rows.setdefault("screw K=2 cfi, transitions left out: accuracy", []).append(r["accuracy"])
@@ -122,7 +129,7 @@ def reproduce(seeds: list[int], auto: bool) -> None:
         rows.setdefault("screw K=2 raw, our defaults (log, HMM, diag): accuracy", []).append(
             acc(mr, log, label_map=ROT, ignore=TRANS)["accuracy"]
         )
-        wlog = TASKS["writing"](seed=seed)
+        wlog = TASKS["writing"](seed=seed, **fam)
         w8 = EMSegmenter(8).fit_log(wlog)
         rw = acc(w8, wlog)
         rows.setdefault("writing K=8 cfi (groups I-VIII): accuracy", []).append(rw["accuracy"])
@@ -135,7 +142,10 @@ def reproduce(seeds: list[int], auto: bool) -> None:
         if auto:
             autos["screw"].append(EMSegmenter("auto").fit_log(log).n_primitives_)
             autos["writing"].append(EMSegmenter("auto").fit_log(wlog).n_primitives_)
-    print(f"subjects (seeds): {seeds[0]}..{seeds[-1]} ({len(seeds)})")
+    print(
+        f"subjects (seeds): {seeds[0]}..{seeds[-1]} ({len(seeds)}), settings family {family or 'default'}, "
+        f"screw rates {min(rates):.0f}-{max(rates):.0f} Hz"
+    )
     for name, vals in rows.items():
         print(f"{name:<80} {_stat(vals)}")
     for tag, n in third_ok.items():
@@ -158,9 +168,15 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--first-seed", type=int, default=100)
     ap.add_argument("--no-auto", action="store_true", help="--reproduce without the (slower) K=auto rows")
+    ap.add_argument(
+        "--family",
+        choices=("tune", "heldout", "wide"),
+        default=None,
+        help="--reproduce on logs of this generator-settings family (default: the embedded demos' settings)",
+    )
     args = ap.parse_args()
     if args.reproduce:
-        reproduce(list(range(args.first_seed, args.first_seed + args.seeds)), auto=not args.no_auto)
+        reproduce(list(range(args.first_seed, args.first_seed + args.seeds)), auto=not args.no_auto, family=args.family)
         return
     k = args.k if args.k == "auto" else int(args.k)
     log = hour_log(args.hours)

@@ -18,12 +18,16 @@ from __future__ import annotations
 
 import argparse
 import resource
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
 from pbd.features.tactile import window_means
+from pbd.logs import load
 from pbd.segmentation.tactile import TactilePrimitiveClassifier
 from pbd.sensing.glove import GLOVE_RATE_HZ
 from pbd.synth.glove_tasks import glove_training, mug_displacement, mug_reorientation
@@ -72,11 +76,38 @@ def _orders(clf: TactilePrimitiveClassifier, seq, log) -> tuple[list[str], list[
     return raw, clean
 
 
-def reproduce(train_seed: int, test_seeds: range) -> None:
-    """Faria 5.7.3: decode other subjects' mug tasks with a model trained on one subject."""
-    train = glove_training(seed=train_seed)
-    clf = TactilePrimitiveClassifier().fit(train)
-    hmm = TactilePrimitiveClassifier(smoothing="hmm").fit(train)
+def _via_csv(log, tmp: Path, name: str):
+    """The log as an independent user would bring it: a CSV file with time, one column per element
+    (by name) and a label column, its layout as pbd.layout/1 JSON, then ``pbd import csv``."""
+    lay = tmp / f"{name}.layout.json"
+    log.layout.save_json(lay, overwrite=True)
+    csv = tmp / f"{name}.csv"
+    with open(csv, "w", encoding="utf-8") as fh:
+        fh.write("time," + ",".join(log.layout.names) + ",label\n")
+        for t, row, lab in zip(log.time, log.readings.astype(np.int64), log.labels, strict=True):
+            fh.write(f"{t:.6f}," + ",".join(map(str, row.tolist())) + f",{lab}\n")
+    out = tmp / f"{name}.h5"
+    subprocess.run(
+        ["pbd", "import", "csv", str(csv), "--layout", str(lay), "-o", str(out), "--force"],
+        check=True,
+        capture_output=True,
+    )
+    return load(out)
+
+
+def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv: bool = False) -> None:
+    """Faria 5.7.3: decode other subjects' mug tasks with a model trained on one subject.
+
+    ``family``: training and test logs drawn from that settings family (pbd.synth.settings, per
+    seed: rate, onset, annotator, glove make); ``csv``: every test log goes through CSV and
+    ``pbd import csv`` first, as an independent recording would.
+    """
+    kw = {} if family is None else {"family": family}
+    train = glove_training(seed=train_seed, **kw)
+    clf = TactilePrimitiveClassifier(smoothing="none").fit(train)
+    hmm = TactilePrimitiveClassifier().fit(train)  # default: frame-rate HMM
+    tmp_dir = tempfile.TemporaryDirectory() if csv else None
+    print(f"family {family or 'default'}; training log at {train.rate:g} Hz, layout {train.layout.name} ({train.n_sensors} elements)")
     lv, lab = clf.training_windows(train)
     print(
         f"trained on glove-training seed {train_seed}: {lab.size} windows, "
@@ -84,7 +115,7 @@ def reproduce(train_seed: int, test_seeds: range) -> None:
     )
     cross = []
     for s in test_seeds:
-        lv_s, lab_s = clf.training_windows(glove_training(seed=s))
+        lv_s, lab_s = clf.training_windows(glove_training(seed=s, **kw))
         cross.append(np.mean(clf.predict(lv_s) == lab_s))
     print(
         f"glove-training of seeds {test_seeds.start}..{test_seeds.stop - 1} (other subjects, all 7 primitives): "
@@ -97,8 +128,12 @@ def reproduce(train_seed: int, test_seeds: range) -> None:
     for name, fn, want in tasks:
         win, frame_h, exact, clean_ok, exact_h = [], [], 0, 0, 0
         levels: dict[str, list[str]] = {}
+        rates = []
         for s in test_seeds:
-            log = fn(seed=s)
+            log = fn(seed=s, **kw)
+            if tmp_dir is not None:
+                log = _via_csv(log, Path(tmp_dir.name), f"{name}-{s}")
+            rates.append(log.rate)
             pred, truth = _window_truth(clf, log)
             win.append(np.mean(pred == truth))
             seq = clf.sequence(log)
@@ -113,15 +148,19 @@ def reproduce(train_seed: int, test_seeds: range) -> None:
             exact_h += [str(hmm.classes_[x.primitive]) for x in seq_h.segments] == want
             frame_h.append(np.mean(hmm.classes_[hmm.predict_log(log)] == log.labels))
         n = len(test_seeds)
-        print(f"{name} (truth {' '.join(want)}), test seeds {test_seeds.start}..{test_seeds.stop - 1}:")
+        print(
+            f"{name} (truth {' '.join(want)}), test seeds {test_seeds.start}..{test_seeds.stop - 1}"
+            f"{' via pbd import csv' if csv else ''}, rates {min(rates):.0f}-{max(rates):.0f} Hz:"
+        )
         print(
             f"  window MAP: window accuracy mean {np.mean(win):.3f} min {np.min(win):.3f}; "
             f"order exact {exact}/{n}, exact apart from single-window blips {clean_ok}/{n}"
         )
         print(
-            f"  frame-rate HMM: frame accuracy mean {np.mean(frame_h):.3f} min {np.min(frame_h):.3f}; "
+            f"  frame-rate HMM (default): frame accuracy mean {np.mean(frame_h):.3f} min {np.min(frame_h):.3f}; "
             f"order exact {exact_h}/{n}"
         )
+        print(f"tactile_{family or 'default'}_{name}_hmm_frame_acc_min={np.min(frame_h):.3f} exact={exact_h}/{n}")
         for lab_name in sorted(levels):
             regs, counts = np.unique(levels[lab_name], return_counts=True)
             often = [f"{r} ({c}/{n})" for r, c in zip(regs, counts, strict=True) if c >= 0.8 * n]
@@ -169,17 +208,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--train-seed", type=int, default=0)
     ap.add_argument("--test-seeds", type=int, default=10, help="decode mug tasks of seeds 1..N")
     ap.add_argument("--ablation", action="store_true", help="compare frame-rate HMM variants instead")
+    ap.add_argument(
+        "--family",
+        choices=("tune", "heldout", "wide"),
+        default=None,
+        help="--reproduce on logs of this generator-settings family (pbd.synth.settings)",
+    )
+    ap.add_argument("--csv", action="store_true", help="--reproduce: bring every test log in through pbd import csv")
     args = ap.parse_args(argv)
     if args.ablation:
         ablation(args.train_seed, range(1, args.test_seeds + 1))
         return 0
     if args.reproduce:
-        reproduce(args.train_seed, range(1, args.test_seeds + 1))
+        reproduce(args.train_seed, range(1, args.test_seeds + 1), args.family, args.csv)
         return 0
 
     t0 = time.perf_counter()
     readings, t, labels, layout = build_hour(args.hours)
-    clf = TactilePrimitiveClassifier().fit(glove_training(seed=0))
+    clf = TactilePrimitiveClassifier(smoothing="none").fit(glove_training(seed=0))
     print(
         f"built {readings.shape[0]} frames x {readings.shape[1]} elements ({readings.nbytes / 1e6:.0f} MB uint8) "
         f"in {time.perf_counter() - t0:.1f} s (not timed)"

@@ -117,7 +117,9 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
     k_max : int
         Largest K tried by "auto".
     switch_penalty : float
-        κ of the K selection criterion (price of one segment boundary in units of log n).
+        κ of the K selection criterion (price of one segment boundary in units of log n). Default
+        0: chosen on the ``tune`` settings family (docs/segmentation.md); 1 (the earlier default)
+        picked K = 1 on the real F-Scan insole walk, whose stance and swing alternate 11 times.
     evidence_window : float
         [s] of one independent observation in the K selection criterion (n = T / (rate · w)).
     max_fit_frames : int
@@ -148,7 +150,7 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         reg_covar: float = 1e-3,
         mean_dwell: float = 1.0,
         k_max: int = 8,
-        switch_penalty: float = 1.0,
+        switch_penalty: float = 0.0,
         evidence_window: float = 0.5,
         max_fit_frames: int = 10000,
         noncontact_threshold: float = 2.0,
