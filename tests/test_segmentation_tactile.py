@@ -224,7 +224,7 @@ def test_json_round_trip(tmp_path) -> None:
     d = json.loads(path.read_text())
     assert d["schema"] == TACTILE_SCHEMA and d["classes"][0] == "P1" and len(d["regions"]) == 15
     back = TactilePrimitiveClassifier.load(path)
-    assert back.get_params() == TactilePrimitiveClassifier(thresholds=[10.0, 190.0]).get_params()
+    assert back.get_params() == TactilePrimitiveClassifier(thresholds=[10.0, 190.0], smoothing="none").get_params()
     assert np.allclose(back.feature_log_prob_, clf.feature_log_prob_)
     log = mug_reorientation(seed=2)
     assert np.array_equal(back.predict_log(log), clf.predict_log(log))
