@@ -163,7 +163,15 @@ def run_segment(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - t0
     seq.save(args.output, overwrite=args.force)
     scores = getattr(model, "scores_", None)
-    if scores:
+    if scores and scores[0].get("k_selection") == "changepoint":
+        s = scores[0]
+        seps = ", ".join(f"{h:.1f}" for h in s["merge_separations"][: max(model.n_primitives_ + 2, 4)])
+        print(
+            f"K selection by change points: {s['n_segments']} segments; separations of the segment kinds merged "
+            f"at K -> K-1 (largest first, in within-segment sd): {seps or 'none'}; cut at {s['separation']:g} sd "
+            f"-> K = {model.n_primitives_}"
+        )
+    elif scores:
         print("K selection (smaller criterion is better; plain BIC and ICL for comparison):")
         print(f"  {'K':>2} {'criterion':>11} {'BIC':>11} {'ICL':>11} {'switches':>8}")
         for s in scores:

@@ -18,8 +18,10 @@ Method
 4. Labelling: ``smoothing="none"`` = the paper (each frame to its most probable component);
    ``smoothing="hmm"`` = Viterbi path of a sticky HMM over the same components
    (:mod:`pbd.segmentation.hmm`, mean state duration ``mean_dwell`` [s]).
-5. ``n_primitives="auto"``: K in 1..``k_max`` by the segmentation criterion of
-   :mod:`pbd.segmentation.model_selection`; scores in ``scores_``.
+5. ``n_primitives="auto"``: K in 1..``k_max``, by default the number of kinds of held segment
+   (change points, then clustering of the segments: :mod:`pbd.segmentation.changepoints`,
+   ``k_selection="changepoint"``), or by the path criterion of
+   :mod:`pbd.segmentation.model_selection` (``k_selection="criterion"``); the account in ``scores_``.
 6. Ids: primitives are numbered in order of first appearance in the training log; the primitive
    with the smallest mean contact magnitude ||W_f||_F = sqrt(Σ F_i²) [N] is ``noncontact_id_`` if
    that mean is below ``noncontact_threshold`` [N].
@@ -53,6 +55,7 @@ _FEATURES = ("cfi", "raw")
 _SMOOTHING = ("hmm", "none")
 _SCALING = ("sqrt", "log", "none")
 _TEMPORAL = ("none", "rate")
+_K_SELECTION = ("changepoint", "criterion")
 _DEFAULT_RATE = 33.0
 
 
@@ -133,6 +136,10 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         (docs/segmentation.md), hence off by default.
     temporal_window : float
         [s] centred window of the local slope of ``temporal="rate"``.
+    k_selection : {"changepoint", "criterion"}
+        How ``n_primitives="auto"`` chooses K: the number of kinds of held segment
+        (:mod:`pbd.segmentation.changepoints`) or the path criterion over fits K = 1..``k_max``
+        (:mod:`pbd.segmentation.model_selection`, with ``switch_penalty`` and ``evidence_window``).
     """
 
     def __init__(
@@ -156,6 +163,7 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         noncontact_threshold: float = 2.0,
         temporal: str = "none",
         temporal_window: float = 0.2,
+        k_selection: str = "changepoint",
     ) -> None:
         self.n_primitives = n_primitives
         self.features = features
@@ -175,6 +183,7 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         self.noncontact_threshold = noncontact_threshold
         self.temporal = temporal
         self.temporal_window = temporal_window
+        self.k_selection = k_selection
 
     # ------------------------------------------------------------------ validation / scaling
     def _check_params(self) -> None:
@@ -187,6 +196,7 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
             ("scaling", self.scaling, _SCALING),
             ("covariance_type", self.covariance_type, ("auto", "full", "diag")),
             ("temporal", self.temporal, _TEMPORAL),
+            ("k_selection", self.k_selection, _K_SELECTION),
         ):
             if val not in valid:
                 raise SegmentationError(f"{name} must be one of {list(valid)}, got {val!r}")
@@ -310,7 +320,13 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
             lab, logprob = self._decode(Z, gmm.weights_, gmm.means_, gmm.covariances_, rate)
             return gmm, lab, logprob
 
-        if self.n_primitives == "auto":
+        if self.n_primitives == "auto" and self.k_selection == "changepoint":
+            from pbd.segmentation.changepoints import changepoint_k
+
+            best, info = changepoint_k(Z, rate, k_max=min(self.k_max, Zfit.shape[0]))
+            gmm, lab, _ = fit_one(best)
+            self.scores_ = [{"k": int(best), "k_selection": "changepoint", **info}]
+        elif self.n_primitives == "auto":
             k_values = list(range(1, min(self.k_max, Zfit.shape[0]) + 1))
             best, scores, models = select_n_primitives(
                 k_values,
@@ -497,6 +513,7 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         try:
             params = dict(d["params"])
             params.setdefault("temporal", "none")  # models saved before the temporal option had none
+            params.setdefault("k_selection", "criterion")  # ... and before change-point K selection
             valid = set(cls().get_params())
             unknown = set(params) - valid
             if unknown:
