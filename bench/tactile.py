@@ -107,7 +107,10 @@ def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv
     clf = TactilePrimitiveClassifier(smoothing="none").fit(train)
     hmm = TactilePrimitiveClassifier().fit(train)  # default: frame-rate HMM
     tmp_dir = tempfile.TemporaryDirectory() if csv else None
-    print(f"family {family or 'default'}; training log at {train.rate:g} Hz, layout {train.layout.name} ({train.n_sensors} elements)")
+    print(
+        f"family {family or 'default'}; training log at {train.rate:g} Hz, "
+        f"layout {train.layout.name} ({train.n_sensors} elements)"
+    )
     lv, lab = clf.training_windows(train)
     print(
         f"trained on glove-training seed {train_seed}: {lab.size} windows, "

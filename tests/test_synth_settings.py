@@ -103,7 +103,7 @@ def test_other_glove_is_a_fixed_other_layout() -> None:
     a, cols = other_glove(1)
     b, _ = other_glove(1)
     c, _ = other_glove(2)
-    assert a.names == b.names and a.names != c.names or a.n_sensors != c.n_sensors
+    assert a.names == b.names and (a.names != c.names or a.n_sensors != c.n_sensors)
     assert len(a.region_names) == 15 and a.region_names[0] == "zone00"
     assert 0.4 * 360 - 15 <= a.n_sensors < 360 and len(set(cols.tolist())) == cols.size
     log = TASKS["mug-displacement"](seed=1, family="heldout")

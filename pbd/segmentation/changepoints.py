@@ -24,21 +24,69 @@ docs/segmentation.md reports them on the ``heldout`` family.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["block_means", "changepoint_k"]
+__all__ = ["MAX_BLOCKS", "HeldSegments", "changepoint_k", "held_segments"]
+
+MAX_BLOCKS = 3000
+"""At most this many blocks enter the change-point search (longer logs get longer blocks): the
+search costs ~0.3 s for 3000 blocks, and grows faster than linearly."""
 
 
-def block_means(Z: NDArray[np.float64], rate: float, block: float) -> NDArray[np.float64]:
-    """(n, d) means of consecutive blocks of ``round(rate · block)`` frames of Z (T, d) (a last partial block dropped)."""
-    step = max(1, round(float(rate) * float(block)))
-    n = Z.shape[0] // step
-    if n < 2:
-        return Z.copy()
-    return Z[: n * step].reshape(n, step, Z.shape[1]).mean(axis=1)
+@dataclass(frozen=True)
+class HeldSegments:
+    """Change-point segmentation of standardised features (T, d), and the kinds of its segments.
+
+    Attributes
+    ----------
+    bounds : (S+1,) int
+        Frame boundaries: segment s covers frames ``bounds[s]:bounds[s+1]``.
+    means : (S, d)
+        Mean features of each segment (the blocks it covers).
+    scaled_means : (S, d)
+        ``means`` divided per feature by the pooled within-segment standard deviation.
+    block_frames : int
+        Frames per block of the search.
+    """
+
+    bounds: NDArray[np.int64]
+    means: NDArray[np.float64]
+    scaled_means: NDArray[np.float64]
+    block_frames: int
+
+    def frame_kinds(self, kinds: NDArray[np.int64]) -> NDArray[np.int64]:
+        """(T,) kind of every frame, from the kind (S,) of every segment."""
+        return np.repeat(np.asarray(kinds, dtype=np.int64), np.diff(self.bounds))
+
+
+def held_segments(Z: NDArray[np.float64], rate: float, *, block: float = 0.1, penalty: float = 1.0) -> HeldSegments:
+    """Change points of Z (T, d) at ``rate`` [Hz]: ruptures ``Pelt`` (cost "l2", penalty
+    ``penalty · log n``) on means of blocks of ``block`` seconds (longer if the log would give more
+    than :data:`MAX_BLOCKS` blocks)."""
+    import ruptures as rpt
+
+    Z = np.asarray(Z, dtype=np.float64)
+    T = Z.shape[0]
+    step = max(1, round(float(rate) * float(block)), int(np.ceil(T / MAX_BLOCKS)))
+    n = T // step
+    if n < 4:
+        bounds = np.array([0, T], dtype=np.int64)
+        m = Z.mean(axis=0, keepdims=True)
+        return HeldSegments(bounds, m, np.zeros_like(m), step)
+    Y = Z[: n * step].reshape(n, step, Z.shape[1]).mean(axis=1)
+    bk = rpt.Pelt(model="l2", min_size=2, jump=1).fit(Y).predict(pen=penalty * float(np.log(n)))
+    b = np.concatenate([[0], np.asarray(bk, dtype=np.int64)])
+    means = np.array([Y[b[i] : b[i + 1]].mean(axis=0) for i in range(b.size - 1)])
+    resid = np.concatenate([Y[b[i] : b[i + 1]] - means[i] for i in range(b.size - 1)])
+    sd = np.sqrt(np.mean(resid**2, axis=0))
+    sd = np.where(sd > 1e-6, sd, 1e-6)
+    bounds = b * step
+    bounds[-1] = T  # the last segment takes the frames of the dropped partial block
+    return HeldSegments(bounds.astype(np.int64), means, means / sd, step)
 
 
 def changepoint_k(
@@ -49,8 +97,11 @@ def changepoint_k(
     block: float = 0.1,
     penalty: float = 1.0,
     separation: float = 3.0,
+    segments: HeldSegments | None = None,
 ) -> tuple[int, dict[str, Any]]:
     """K for features Z (T, d) at ``rate`` [Hz] (module docstring) and a JSON-able account.
+
+    ``segments`` may pass the result of :func:`held_segments` for Z if already computed.
 
     Returns
     -------
@@ -61,28 +112,21 @@ def changepoint_k(
         linkage heights in sd, largest first: K clusters remain for cuts between the (K-1)-th
         and K-th), ``separation``, ``penalty``, ``block_s``.
     """
-    import ruptures as rpt
     from scipy.cluster.hierarchy import fcluster, linkage
 
-    Y = block_means(np.asarray(Z, dtype=np.float64), rate, block)
-    n = Y.shape[0]
-    step = max(1, round(float(rate) * float(block))) if n < Z.shape[0] else 1
-    info: dict[str, Any] = {"penalty": penalty, "separation": separation, "block_s": block}
-    if n < 4:
-        info.update(n_segments=1, breaks_s=[], merge_separations=[])
+    seg = held_segments(Z, rate, block=block, penalty=penalty) if segments is None else segments
+    S = seg.means.shape[0]
+    info: dict[str, Any] = {
+        "penalty": penalty,
+        "separation": separation,
+        "block_s": round(seg.block_frames / float(rate), 6),
+        "n_segments": int(S),
+        "breaks_s": [round(float(x) / float(rate), 4) for x in seg.bounds[1:-1]],
+        "merge_separations": [],
+    }
+    if S < 2:
         return 1, info
-    bk = rpt.Pelt(model="l2", min_size=2, jump=1).fit(Y).predict(pen=penalty * float(np.log(n)))
-    b = np.concatenate([[0], np.asarray(bk, dtype=np.int64)])
-    means = np.array([Y[b[i] : b[i + 1]].mean(axis=0) for i in range(b.size - 1)])
-    info["n_segments"] = int(means.shape[0])
-    info["breaks_s"] = [round(float(x * step / rate), 4) for x in b[1:-1]]
-    if means.shape[0] < 2:
-        info["merge_separations"] = []
-        return 1, info
-    resid = np.concatenate([Y[b[i] : b[i + 1]] - means[i] for i in range(b.size - 1)])
-    sd = np.sqrt(np.mean(resid**2, axis=0))
-    sd = np.where(sd > 1e-6, sd, 1e-6)
-    L = linkage(means / sd, method="average")
+    L = linkage(seg.scaled_means, method="average")
     info["merge_separations"] = [round(float(h), 4) for h in sorted(L[:, 2], reverse=True)]
     k = int(fcluster(L, separation, criterion="distance").max())
     return int(min(max(k, 1), k_max)), info

@@ -303,6 +303,14 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         Z = (C - self.scaler_center_) / self.scaler_scale_
         stride = max(1, int(np.ceil(T / self.max_fit_frames)))
         Zfit = Z[::stride]
+        segments: list[Any] = []  # the change-point segmentation of Z, computed once when needed
+
+        def held() -> Any:
+            if not segments:
+                from pbd.segmentation.changepoints import held_segments
+
+                segments.append(held_segments(Z, rate))
+            return segments[0]
 
         def fit_and_decode(k: int) -> tuple[Any, NDArray[np.int64], float, float, float]:
             gmm, lab, logprob = fit_one(k)
@@ -323,7 +331,7 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         if self.n_primitives == "auto" and self.k_selection == "changepoint":
             from pbd.segmentation.changepoints import changepoint_k
 
-            best, info = changepoint_k(Z, rate, k_max=min(self.k_max, Zfit.shape[0]))
+            best, info = changepoint_k(Z, rate, k_max=min(self.k_max, Zfit.shape[0]), segments=held())
             gmm, lab, _ = fit_one(best)
             self.scores_ = [{"k": int(best), "k_selection": "changepoint", **info}]
         elif self.n_primitives == "auto":

@@ -39,7 +39,11 @@ def register(subparsers: Any) -> None:
         help="perform the protocol's rotations N times (screw; e.g. 80 for a one-hour benchmark log)",
     )
     p.add_argument(
-        "--rate", type=float, default=None, metavar="HZ", help="frame rate [Hz] (default: the device's, 33 prism / 500 glove)"
+        "--rate",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="frame rate [Hz] (default: the device's, 33 prism / 500 glove)",
     )
     p.add_argument(
         "--family",

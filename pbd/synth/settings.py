@@ -34,8 +34,8 @@ glove onset [s]           0.05-0.2                        0.2-0.4
 glove layout              Faria's 360 elements            glove make ``other1`` (below)
 ========================  ==============================  ==============================
 
-Another glove make (``glove_layout="other<N>"``, the same glove for every seed): every region keeps 40-100 % of its elements
-(at least 2), the regions are stored in a random order, and they get other names
+Another glove make (``glove_layout="other<N>"``, the same glove for every seed): every region
+keeps 40-100 % of its elements (at least 2), the regions are stored in a random order, and they get other names
 (``"zone{k:02d}"``); the classifier is trained and applied on the same glove, as a user would.
 """
 
@@ -163,7 +163,9 @@ class DemoSettings:
     def to_dict(self) -> dict[str, Any]:
         """JSON-able summary (``meta["generator_settings"]``)."""
         d = asdict(self)
-        return {k: (list(v) if isinstance(v, tuple) else (round(v, 6) if isinstance(v, float) else v)) for k, v in d.items()}
+        return {
+            k: (list(v) if isinstance(v, tuple) else (round(v, 6) if isinstance(v, float) else v)) for k, v in d.items()
+        }
 
 
 def _u(rng: np.random.Generator, lo: float, hi: float, log: bool = False) -> float:
