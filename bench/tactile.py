@@ -95,6 +95,14 @@ def _via_csv(log, tmp: Path, name: str):
     return load(out)
 
 
+def _generator_labels(log, raw_meta: dict) -> np.ndarray:
+    """Per-frame labels at the generator's own switches (``meta["phases"]``), not the annotator's."""
+    out = np.array(log.labels, dtype=object)
+    for ph in raw_meta.get("phases", []):
+        out[(log.time >= ph["start"] - 1e-9) & (log.time <= ph["end"] + 1e-9)] = ph["label"]
+    return out.astype(str)
+
+
 def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv: bool = False) -> None:
     """Faria 5.7.3: decode other subjects' mug tasks with a model trained on one subject.
 
@@ -129,11 +137,12 @@ def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv
         ("mug-displacement", mug_displacement, ["P7", "P3", "P5"]),
     )
     for name, fn, want in tasks:
-        win, frame_h, exact, clean_ok, exact_h = [], [], 0, 0, 0
+        win, frame_h, frame_g, exact, clean_ok, exact_h = [], [], [], 0, 0, 0
         levels: dict[str, list[str]] = {}
         rates = []
         for s in test_seeds:
             log = fn(seed=s, **kw)
+            generator = _generator_labels(log, log.meta)
             if tmp_dir is not None:
                 log = _via_csv(log, Path(tmp_dir.name), f"{name}-{s}")
             rates.append(log.rate)
@@ -149,7 +158,9 @@ def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv
                         levels.setdefault(str(p.label), []).append(r)
             seq_h = hmm.sequence(log)
             exact_h += [str(hmm.classes_[x.primitive]) for x in seq_h.segments] == want
-            frame_h.append(np.mean(hmm.classes_[hmm.predict_log(log)] == log.labels))
+            decoded = hmm.classes_[hmm.predict_log(log)]
+            frame_h.append(np.mean(decoded == log.labels))
+            frame_g.append(np.mean(decoded == generator))
         n = len(test_seeds)
         print(
             f"{name} (truth {' '.join(want)}), test seeds {test_seeds.start}..{test_seeds.stop - 1}"
@@ -161,7 +172,8 @@ def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv
         )
         print(
             f"  frame-rate HMM (default): frame accuracy mean {np.mean(frame_h):.3f} min {np.min(frame_h):.3f}; "
-            f"order exact {exact_h}/{n}"
+            f"order exact {exact_h}/{n}; against the generator's own switches (no annotator): "
+            f"mean {np.mean(frame_g):.3f} min {np.min(frame_g):.3f}"
         )
         print(f"tactile_{family or 'default'}_{name}_hmm_frame_acc_min={np.min(frame_h):.3f} exact={exact_h}/{n}")
         for lab_name in sorted(levels):
