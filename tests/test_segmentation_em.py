@@ -71,13 +71,16 @@ def test_hmm_removes_flicker_of_overlapping_clusters() -> None:
 def test_auto_picks_the_number_of_blocks_and_reports_scores() -> None:
     rng = np.random.default_rng(3)
     X, _ = blocks(rng, [(120, LOW), (150, MID), (150, HIGH), (120, MID), (100, LOW), (120, HIGH)])
-    m = EMSegmenter(n_primitives="auto", k_max=5).fit(X, rate=33.0)
+    m = EMSegmenter(n_primitives="auto", k_max=5, k_selection="criterion").fit(X, rate=33.0)
     assert [s["k"] for s in m.scores_] == [1, 2, 3, 4, 5]
     assert m.n_primitives_ == 3
     best = min(m.scores_, key=lambda s: s["criterion"])
     assert best["k"] == 3 and best["n_switches"] == 5
     for key in ("bic", "icl", "criterion", "path_logprob"):
         assert all(np.isfinite(s[key]) for s in m.scores_)
+    # the default, change points: the same three levels, six blocks
+    c = EMSegmenter(n_primitives="auto", k_max=5).fit(X, rate=33.0)
+    assert c.n_primitives_ == 3 and c.scores_[0]["n_segments"] == 6
 
 
 def test_save_load_roundtrip_predicts_the_same(tmp_path) -> None:

@@ -123,10 +123,11 @@ def test_many_subjects_screw_and_writing() -> None:
 def test_auto_k_does_not_over_segment() -> None:
     for seed in range(4):
         log = TASKS["screw"](seed=seed)
-        m = EMSegmenter(n_primitives="auto").fit_log(log)
+        m = EMSegmenter(n_primitives="auto", k_selection="criterion").fit_log(log)
         bic_k = min(m.scores_, key=lambda s: s["bic"])["k"]
         assert 2 <= m.n_primitives_ <= 4
         assert m.n_primitives_ < bic_k  # plain BIC over-segments
+        assert 2 <= EMSegmenter(n_primitives="auto").fit_log(log).n_primitives_ <= 3  # change points (default)
 
 
 def test_other_subject_imported_from_csv_with_a_model_trained_on_another(tmp_path) -> None:

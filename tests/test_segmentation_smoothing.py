@@ -79,3 +79,40 @@ def test_cli_smoothing_overrides_the_stored_model(tmp_path, glove) -> None:
     # default: the model's own decoding (hmm); --smoothing none decodes other frames
     assert [p["n_frames"] for p in json.loads(stored.read_text())["primitives"]] == frames["hmm"]
     assert frames["none"] != frames["hmm"] and sum(frames["none"]) == sum(frames["hmm"]) == log.n_frames
+
+
+@pytest.mark.parametrize("rate", [50.0, 120.0])
+def test_default_decoding_at_other_glove_rates(glove, rate: float) -> None:
+    clf, _ = glove  # trained at 500 Hz
+    want = ["P7"] + ["P1", "P5", "P7"] * 3
+    log = TASKS["mug-reorientation"](seed=3, rate=rate)
+    assert log.rate == rate
+    decoded = clf.classes_[clf.predict_log(log)]
+    assert np.mean(decoded == log.labels) >= 0.95  # measured 0.977 (50 Hz), 0.974 (100 Hz)
+    assert [str(clf.classes_[s.primitive]) for s in clf.sequence(log).segments] == want
+
+
+def test_another_glove_at_100_hz_through_csv(tmp_path) -> None:
+    """A glove make with its own 15-region layout (other element counts, order and names), recorded
+    at 100 Hz, brought in as an independent user would: CSV + layout JSON, then pbd import csv."""
+    from pbd.logs.csv_import import import_csv
+    from pbd.synth.settings import DemoSettings
+
+    glove2 = DemoSettings(rate=100.0, glove_layout="other1")
+
+    def via_csv(log, name: str):
+        lay = tmp_path / f"{name}.json"
+        log.layout.save_json(lay)
+        rows = ["time," + ",".join(log.layout.names) + ",label"]
+        for t, r, lab in zip(log.time, log.readings.astype(int), log.labels, strict=True):
+            rows.append(f"{t:.4f}," + ",".join(map(str, r.tolist())) + f",{lab}")
+        (tmp_path / f"{name}.csv").write_text("\n".join(rows) + "\n")
+        return import_csv(tmp_path / f"{name}.csv", lay)
+
+    train = via_csv(TASKS["glove-training"](seed=0, settings=glove2), "train")
+    assert train.layout.region_names[0] == "zone00" and train.n_sensors < 360 and train.rate == pytest.approx(100.0)
+    clf = TactilePrimitiveClassifier().fit(train)
+    test = via_csv(TASKS["mug-displacement"](seed=2, settings=glove2), "test")
+    decoded = clf.classes_[clf.predict_log(test)]
+    assert np.mean(decoded == test.labels) >= 0.95
+    assert [str(clf.classes_[s.primitive]) for s in clf.sequence(test).segments] == ["P7", "P3", "P5"]
