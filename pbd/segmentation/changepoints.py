@@ -79,13 +79,14 @@ def held_segments(Z: NDArray[np.float64], rate: float, *, block: float = 0.1, pe
         return HeldSegments(bounds, m, np.zeros_like(m), step)
     Y = Z[: n * step].reshape(n, step, Z.shape[1]).mean(axis=1)
     bk = rpt.Pelt(model="l2", min_size=2, jump=1).fit(Y).predict(pen=penalty * float(np.log(n)))
-    b = np.concatenate([[0], np.asarray(bk, dtype=np.int64)])
-    means = np.array([Y[b[i] : b[i + 1]].mean(axis=0) for i in range(b.size - 1)])
-    resid = np.concatenate([Y[b[i] : b[i + 1]] - means[i] for i in range(b.size - 1)])
-    sd = np.sqrt(np.mean(resid**2, axis=0))
-    sd = np.where(sd > 1e-6, sd, 1e-6)
-    bounds = b * step
+    bounds = np.concatenate([[0], np.asarray(bk, dtype=np.int64)]) * step
     bounds[-1] = T  # the last segment takes the frames of the dropped partial block
+    # means and the pooled within-segment sd from the frames themselves: block means fluctuate
+    # less at a high frame rate (more frames per block), frames do not, so the scale is rate-free
+    means = np.array([Z[bounds[i] : bounds[i + 1]].mean(axis=0) for i in range(bounds.size - 1)])
+    ss = sum(float(0) + np.sum((Z[bounds[i] : bounds[i + 1]] - means[i]) ** 2, axis=0) for i in range(means.shape[0]))
+    sd = np.sqrt(np.asarray(ss) / T)
+    sd = np.where(sd > 1e-6, sd, 1e-6)
     return HeldSegments(bounds.astype(np.int64), means, means / sd, step)
 
 
@@ -97,11 +98,14 @@ def changepoint_k(
     block: float = 0.1,
     penalty: float = 1.0,
     separation: float = 3.0,
+    transition_fraction: float = 0.25,
     segments: HeldSegments | None = None,
 ) -> tuple[int, dict[str, Any]]:
     """K for features Z (T, d) at ``rate`` [Hz] (module docstring) and a JSON-able account.
 
     ``segments`` may pass the result of :func:`held_segments` for Z if already computed.
+    Segments shorter than ``transition_fraction`` x the median segment duration are transitions
+    between held segments (a ramp detected as a piece of its own) and do not define a kind.
 
     Returns
     -------
@@ -124,9 +128,13 @@ def changepoint_k(
         "breaks_s": [round(float(x) / float(rate), 4) for x in seg.bounds[1:-1]],
         "merge_separations": [],
     }
-    if S < 2:
+    dur = np.diff(seg.bounds).astype(np.float64)
+    held = dur >= transition_fraction * float(np.median(dur))
+    info["n_held"] = int(np.count_nonzero(held))
+    info["transition_fraction"] = transition_fraction
+    if info["n_held"] < 2:
         return 1, info
-    L = linkage(seg.scaled_means, method="average")
+    L = linkage(seg.scaled_means[held], method="average")
     info["merge_separations"] = [round(float(h), 4) for h in sorted(L[:, 2], reverse=True)]
     k = int(fcluster(L, separation, criterion="distance").max())
     return int(min(max(k, 1), k_max)), info
