@@ -4,6 +4,8 @@
 
 * ``screw`` — Matsuo 2009 IV-A (:func:`pbd.synth.screw.screw_task`), options ``duration_scale``, ``repeats``;
 * ``writing`` — Matsuo 2009 IV-B (:func:`pbd.synth.writing.writing_task`), option ``duration_scale``;
+* every task also takes ``settings`` (:class:`DemoSettings`), ``family`` (a name of :data:`FAMILIES`)
+  and ``rate`` [Hz] (:mod:`pbd.synth.settings`);
 * ``glove-training``, ``mug-reorientation``, ``mug-displacement`` — Faria's glove tasks
   (:mod:`pbd.synth.glove_tasks`, imported when first called).
 
@@ -24,10 +26,12 @@ from pbd.logs.demo_log import DemoLog
 from pbd.synth.grasps import Contact, Grasp, footprint
 from pbd.synth.screw import SCREW_LABEL_GROUPS, SCREW_LABELS, screw_task
 from pbd.synth.sensor_model import FlexiForceModel, PadErrors
+from pbd.synth.settings import FAMILIES, DemoSettings, SettingsFamily
 from pbd.synth.subject import Subject
 from pbd.synth.writing import WRITING_GROUPS, WRITING_STEPS, writing_task
 
 __all__ = [
+    "FAMILIES",
     "SCREW_LABELS",
     "SCREW_LABEL_GROUPS",
     "TASKS",
@@ -35,9 +39,11 @@ __all__ = [
     "WRITING_GROUPS",
     "WRITING_STEPS",
     "Contact",
+    "DemoSettings",
     "FlexiForceModel",
     "Grasp",
     "PadErrors",
+    "SettingsFamily",
     "Subject",
     "footprint",
     "screw_task",
