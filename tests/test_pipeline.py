@@ -31,7 +31,19 @@ def short_run(short_demo, tmp_path_factory):
     return out
 
 
-def _assert_done_means(summary: dict) -> None:
+def _assert_force_figures_consistent(summary: dict) -> None:
+    """The three pairs obey the triangle inequality (relative to target / command magnitudes that
+    differ by at most the command's gap), and the worst contact is named by finger."""
+    tgt, cmd, ctl = (summary[k] for k in ("force_rms_rel_target", "force_rms_rel_cmd_target", "force_rms_rel_steady"))
+    assert tgt <= cmd + ctl * (1 + cmd) + 1e-9
+    assert summary["force_worst_contact"] in ("index", "middle", "ring", "thumb", "finger0", "finger1", "finger2")
+
+
+def _assert_done_means(summary: dict, *, target: bool = True) -> None:
+    """Issue 6's thresholds; with ``target`` also the headline measured-vs-target one (issue 11)."""
+    _assert_force_figures_consistent(summary)
+    if target:
+        assert summary["force_rms_rel_target"] <= THRESHOLDS["force_rms_rel_target"]
     assert summary["force_rms_rel_steady"] <= THRESHOLDS["force_rms_rel_steady"]
     assert summary["cfi_rel_error_max"] <= THRESHOLDS["cfi_rel_error_max"]
     assert summary["roundtrip_agreement"] >= THRESHOLDS["roundtrip_agreement"]
@@ -57,7 +69,7 @@ def test_pbd_run_writes_everything(short_run):
 
 def test_pbd_run_meets_the_thresholds_on_allegro(short_run):
     report = load_report(short_run / "report" / "report.json")
-    assert report["schema"] == "pbd.report/1"
+    assert report["schema"] == "pbd.report/2"
     _assert_done_means(report["summary"])
     assert report["passed"] is True
 
@@ -93,8 +105,16 @@ def test_run_refuses_to_overwrite(short_run, short_demo):
 
 @pytest.mark.slow
 def test_embedded_screw_demo_on_allegro(tmp_path):
+    """Measured (this machine, noslip 10): measured vs target 12.1 % with the default BLAS threads,
+    4.2 % with one (the targets' contact selection differs); both on the ring finger, whose command
+    sags below its target under torque limits (commanded vs target = the same figure, measured vs
+    commanded 0.33 %). The gap is in the targets, not the controller: it FAILs the 2 % headline."""
     summary = run_pipeline(None, robot="allegro_right", out_dir=tmp_path, progress=False)
-    _assert_done_means(summary)
+    _assert_done_means(summary, target=False)
+    assert summary["force_worst_contact"] == "ring"
+    assert summary["force_rms_rel_target"] > THRESHOLDS["force_rms_rel_target"]
+    assert summary["force_rms_rel_cmd_target"] == pytest.approx(summary["force_rms_rel_target"], abs=0.01)
+    assert summary["checks"]["force_rms_rel_target"] is False and summary["passed"] is False
 
 
 @pytest.mark.slow
@@ -107,3 +127,26 @@ def test_embedded_screw_demo_on_trifinger(tmp_path):
     for p in targets["primitives"]:
         if p["kind"] == "contact":
             assert p["extra"]["max_torque_ratio"] <= 0.9 + 1e-6  # within the targets' torque share
+
+
+def test_evaluate_exits_1_when_the_evaluation_fails(short_run, short_demo, tmp_path, capsys):
+    """Exit status 1 = done but failed: the real execution judged against CFI targets 3x those it was given."""
+    targets = json.loads((short_run / "targets.json").read_text())
+    for p in targets["primitives"]:
+        p["cfi_target"] = (3.0 * np.asarray(p["cfi_target"], dtype=float)).tolist()
+    strong = tmp_path / "strong_targets.json"
+    strong.write_text(json.dumps(targets))
+    argv = ["evaluate", str(short_run / "exec.h5"), "--demo", str(short_demo)]
+    argv += ["--primitives", str(short_run / "primitives.json"), "--model", str(short_run / "model.json")]
+    rc = main([*argv, "--targets", str(strong), "-o", str(tmp_path / "report")])
+    captured = capsys.readouterr()
+    assert rc == 1
+    report = load_report(tmp_path / "report" / "report.json")
+    assert report["passed"] is False and report["checks"]["cfi_rel_error_max"] is False
+    assert report["summary"]["cfi_rel_error_max"] > THRESHOLDS["cfi_rel_error_max"]
+    failed = [k for k, v in report["checks"].items() if not v]
+    assert captured.err == f"pbd: evaluate: FAIL: {', '.join(failed)} (see {tmp_path / 'report' / 'report.md'})\n"
+    assert "FAIL" in captured.out
+    # the same execution against its own targets passes: exit status 0
+    assert main([*argv, "-o", str(tmp_path / "again")]) == 0
+    assert capsys.readouterr().err == ""

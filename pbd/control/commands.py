@@ -12,6 +12,8 @@ import argparse
 import math
 from typing import Any
 
+from pbd.cli_args import integer, number
+
 __all__ = ["SCHEMA", "register"]
 
 SCHEMA = "pbd.contact_forces/1"
@@ -26,11 +28,23 @@ def register(subparsers: Any) -> None:
         "instrumented prism against gravity with a robot's default prism contacts.",
     )
     p.add_argument("robot", help="robot name (e.g. allegro_right) or robot .toml path")
-    p.add_argument("--mass", type=float, default=None, help="object mass [kg] (default: the layout's object mass)")
-    p.add_argument("--mu", type=float, default=0.5, help="friction coefficient (default 0.5)")
-    p.add_argument("--facets", type=int, default=8, help="sides of the inner friction pyramid (default 8)")
-    p.add_argument("--f-min", type=float, default=0.0, help="minimum normal force per contact [N] (default 0)")
-    p.add_argument("--f-max", type=float, default=math.inf, help="maximum normal force per contact [N]")
+    p.add_argument(
+        "--mass",
+        type=number(0, low_open=True, unit="kg"),
+        default=None,
+        help="object mass [kg] (default: the layout's object mass)",
+    )
+    p.add_argument("--mu", type=number(0, low_open=True), default=0.5, help="friction coefficient (default 0.5)")
+    p.add_argument("--facets", type=integer(3), default=8, help="sides of the inner friction pyramid (default 8)")
+    p.add_argument(
+        "--f-min", type=number(0, unit="N"), default=0.0, help="minimum normal force per contact [N] (default 0)"
+    )
+    p.add_argument(
+        "--f-max",
+        type=number(0, low_open=True, allow_inf=True, unit="N"),
+        default=math.inf,
+        help="maximum normal force per contact [N]",
+    )
     p.add_argument("--solver", default="daqp", help="qpsolvers solver name (default daqp)")
     p.add_argument("--out", default=None, help="write the forces as JSON to this path")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
@@ -52,12 +66,8 @@ def _cmd_grasp_forces(args: argparse.Namespace) -> int:
     hand = load_hand(args.robot)
     layout = matsuo_prism()
     mass = args.mass if args.mass is not None else float((layout.object or {}).get("mass", math.nan))
-    if not (math.isfinite(mass) and mass > 0):
-        raise ConfigError(f"--mass must be a positive number of kg, got {mass}")
-    if not (math.isfinite(args.mu) and args.mu > 0):
-        raise ConfigError(f"--mu must be a positive number, got {args.mu}")
-    if args.facets < 3:
-        raise ConfigError(f"--facets must be >= 3, got {args.facets}")
+    if not (math.isfinite(mass) and mass > 0):  # --mass itself is checked by its type: this is the layout's
+        raise ConfigError(f"layout {layout.name!r} gives no positive object mass ({mass:g}); give --mass KG")
     contacts = default_prism_contacts(hand, layout)
     fingers, points, outward, _ = contact_targets(hand, layout, contacts)
     normals = -outward

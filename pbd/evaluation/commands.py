@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 from typing import Any
 
-import numpy as np
+from pbd.cli_args import seed
 
 __all__ = ["AlignedModel", "register"]
 
@@ -14,7 +16,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "evaluate",
         help="evaluate an execution log against its demo: force tracking, CFI, grasp health, round trip",
-        description="Write report.json (pbd.report/1), report.md and figures for an execution log. The round trip "
+        description="Write report.json (pbd.report/2), report.md and figures for an execution log. The round trip "
         "segments the execution with the demo's model (--model, else one refitted on the demo with the "
         "sequence's method and number of primitives).",
     )
@@ -26,7 +28,7 @@ def register(subparsers: Any) -> None:
         "--targets", help="force targets JSON (default: embedded in the primitives, else those the execution recorded)"
     )
     p.add_argument("-o", "--output", required=True, help="report folder")
-    p.add_argument("--seed", type=int, default=0, help="random state of a refitted segmenter")
+    p.add_argument("--seed", type=seed, default=0, help="random state of a refitted segmenter")
     p.add_argument("--force", action="store_true", help="overwrite an existing report")
     p.set_defaults(func=_evaluate)
 
@@ -42,13 +44,18 @@ class AlignedModel:
         self.model = model
         self.mapping = mapping
 
-    def predict_log(self, log: Any) -> np.ndarray:
+    def predict_log(self, log: Any) -> Any:
+        """Frame labels ``(T,)`` int64 of ``log``, in the sequence's ids."""
+        import numpy as np
+
         raw = np.asarray(self.model.predict_log(log), dtype=np.int64)
         return np.array([self.mapping.get(int(v), int(v)) for v in raw], dtype=np.int64)
 
 
 def refit_model(demo: Any, sequence: Any, *, seed: int = 0) -> AlignedModel:
     """Refit the demo's segmenter (sequence's method and K) and align its ids with ``sequence``."""
+    import numpy as np
+
     from pbd.segmentation import segment
 
     params = sequence.params if isinstance(sequence.params, dict) else {}
@@ -102,6 +109,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     written = write_report(report, args.output, exec_log=exec_log, overwrite=args.force)
     _print_summary(report)
     print(f"report: {written['report_json']}  {written['report_md']}")
+    if not report["passed"]:  # exit status 1: done, but the evaluation failed its thresholds
+        failed = ", ".join(k for k, v in report["checks"].items() if not v)
+        print(f"pbd: evaluate: FAIL: {failed} (see {written['report_md']})", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -109,10 +120,12 @@ def _print_summary(report: dict[str, Any]) -> None:
     s = report["summary"]
 
     def pct(x: Any) -> str:
-        return "—" if x is None or not np.isfinite(x) else f"{100 * x:.2f} %"
+        return "—" if x is None or not math.isfinite(x) else f"{100 * x:.2f} %"
 
     print(
-        f"force RMS error (steady, worst): {pct(s['force_rms_rel_steady'])}   CFI vs target (worst): "
+        f"force RMS error (steady, worst) measured vs target: {pct(s.get('force_rms_rel_target'))} "
+        f"({s.get('force_worst_contact')}), commanded vs target: {pct(s.get('force_rms_rel_cmd_target'))}, "
+        f"measured vs commanded: {pct(s['force_rms_rel_steady'])}   CFI vs target (worst): "
         f"{pct(s['cfi_rel_error_max'])}   round trip: {pct(s['roundtrip_agreement'])} "
         f"({'same' if s['same_order'] else 'different'} order)   fallbacks: {s['fallbacks']}   "
         f"non-finite torques: {s['nonfinite_torques']}   {'PASS' if report['passed'] else 'FAIL'}"

@@ -1,4 +1,4 @@
-"""``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N] [--rate HZ]
+"""``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N] [--layout L.json] [--rate HZ]
 [--family tune|heldout|wide]``, ``pbd synth --list``."""
 
 from __future__ import annotations
@@ -7,6 +7,7 @@ import argparse
 import math
 from typing import Any
 
+from pbd.cli_args import integer, number, seed
 from pbd.errors import ConfigError
 
 __all__ = ["register"]
@@ -21,29 +22,36 @@ def register(subparsers: Any) -> None:
         "ground-truth labels. The same task and seed give a byte-identical file.",
     )
     p.add_argument("task", nargs="?", metavar="TASK", help="task name (see --list)")
-    p.add_argument("--seed", type=int, default=0, help="subject/session seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="subject/session seed (default 0)")
     p.add_argument("-o", "--output", metavar="OUT.h5", help="output log (HDF5, pbd.demo/1)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output")
     p.add_argument(
         "--duration-scale",
-        type=float,
+        type=number(0, low_open=True),
         default=None,
         metavar="X",
         help="multiply every phase duration by X (prism tasks: screw, writing)",
     )
     p.add_argument(
         "--repeats",
-        type=int,
+        type=integer(1),
         default=None,
         metavar="N",
         help="perform the protocol's rotations N times (screw; e.g. 80 for a one-hour benchmark log)",
     )
     p.add_argument(
+        "--layout",
+        metavar="L.json",
+        default=None,
+        help="instrumented object of your own (pbd.layout/1 JSON; screw, writing): the grasps are placed on "
+        "its object (its 'object' entry, else inferred from the pads)",
+    )
+    p.add_argument(
         "--rate",
-        type=float,
+        type=number(0, 100000, low_open=True),
         default=None,
         metavar="HZ",
-        help="frame rate [Hz] (default: the device's, 33 prism / 500 glove)",
+        help="sampling rate [Hz] (every task; default: the device's, 33 prism / 500 glove)",
     )
     p.add_argument(
         "--family",
@@ -75,9 +83,11 @@ def run(args: argparse.Namespace) -> int:
         kw["duration_scale"] = args.duration_scale
     if args.repeats is not None:
         kw["repeats"] = args.repeats
+    if args.layout is not None:
+        from pbd.sensing import SensorLayout
+
+        kw["layout"] = SensorLayout.load_json(args.layout)
     if args.rate is not None:
-        if not (math.isfinite(args.rate) and 1.0 <= args.rate <= 10000.0):
-            raise ConfigError(f"--rate must be a frame rate in [1, 10000] Hz, got {args.rate}")
         kw["rate"] = args.rate
     if args.family is not None:
         kw["family"] = args.family

@@ -29,8 +29,8 @@ from numpy.typing import NDArray
 
 from pbd.errors import ConfigError
 from pbd.logs.demo_log import DemoLog
-from pbd.sensing.prism import PRISM_RATE_HZ, matsuo_prism
-from pbd.synth.grasps import Contact, Grasp
+from pbd.sensing.layout import SensorLayout
+from pbd.synth.grasps import Contact, Grasp, synth_layout
 from pbd.synth.sensor_model import FlexiForceModel
 from pbd.synth.settings import DemoSettings, ramp, resolve_settings, settings_rng
 from pbd.synth.subject import Subject, streams
@@ -129,6 +129,7 @@ def screw_task(
     duration_scale: float = 1.0,
     repeats: int = 1,
     sensor: FlexiForceModel | None = None,
+    layout: SensorLayout | None = None,
     settings: DemoSettings | None = None,
     family: str | None = None,
     rate: float | None = None,
@@ -144,15 +145,19 @@ def screw_task(
     repeats : int
         Number of times the protocol's six rotations (steps 2-7) are performed (>= 1), each time
         on a new permutation of the faces; e.g. 80 for a one-hour benchmark log.
+    layout : SensorLayout, optional
+        The instrumented object (default Matsuo's prism, :func:`pbd.sensing.matsuo_prism`); any
+        object-mounted layout: the grasps are placed on its object (:class:`pbd.synth.surface.GraspSurface`).
+    rate : float, optional
+        Sampling rate [Hz] (default the layout object's ``rate_hz``, else 33 Hz).
     sensor : FlexiForceModel, optional
         Pad model; default :class:`FlexiForceModel` with the subject session's noise level.
     settings : DemoSettings, optional
         Generator settings (rate, ramps, drift, sensor artefacts, annotator); default: the
         demonstrator of the embedded demos.
     family : str, optional
-        Draw the settings from this family of :data:`pbd.synth.settings.FAMILIES` (per seed).
-    rate : float, optional
-        Frame rate [Hz] (overrides the settings'; default 33 Hz).
+        Draw the settings from this family of :data:`pbd.synth.settings.FAMILIES` (per seed);
+        ``rate`` overrides the settings' rate.
 
     Returns
     -------
@@ -166,10 +171,9 @@ def screw_task(
         raise ConfigError(f"synth task 'screw': repeats must be an integer >= 1, got {repeats!r}")
     repeats = int(repeats)
     settings = resolve_settings(seed, settings, family, rate, device="prism")
-    rate = PRISM_RATE_HZ if settings.rate is None else float(settings.rate)
+    layout, rate = synth_layout(layout, settings.rate, task="screw")
     t_lo, t_hi = settings.transition
     shape_rng = settings_rng(seed, 2)
-    layout = matsuo_prism()
     st = streams(seed)
     subject = Subject.draw(seed, st.subject)
     if sensor is None:
@@ -197,7 +201,7 @@ def screw_task(
             info: dict[str, object] = {"rotation": 6 * cycle + k + 1}
             if repeats > 1:
                 info["cycle"] = cycle + 1
-            info.update(base_face=grasp.base_face, faces=sorted(set(grasp.faces())))
+            info.update(base_face=grasp.base_face, faces=grasp.touched(layout))
             phases.append(Phase("approach", dur(t_lo, t_hi, True), {"paper_step": paper_rot, **info}))
             phases.append(Phase(direction, dur(2.5, 4.5), {"paper_step": paper_rot, **info}))
             phases.append(Phase("release", dur(t_lo, t_hi, True), {"paper_step": paper_rot, **info}))

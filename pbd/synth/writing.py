@@ -38,8 +38,9 @@ from numpy.typing import NDArray
 
 from pbd.errors import ConfigError
 from pbd.logs.demo_log import DemoLog
-from pbd.sensing.prism import PRISM_MASS, PRISM_RATE_HZ, matsuo_prism
-from pbd.synth.grasps import Contact, Grasp
+from pbd.sensing.layout import SensorLayout
+from pbd.sensing.prism import PRISM_MASS
+from pbd.synth.grasps import Contact, Grasp, grasp_surface, is_reference_prism, synth_layout
 from pbd.synth.sensor_model import FlexiForceModel
 from pbd.synth.settings import DemoSettings, resolve_settings
 from pbd.synth.subject import Subject, streams
@@ -156,6 +157,7 @@ def writing_task(
     *,
     duration_scale: float = 1.0,
     sensor: FlexiForceModel | None = None,
+    layout: SensorLayout | None = None,
     settings: DemoSettings | None = None,
     family: str | None = None,
     rate: float | None = None,
@@ -168,10 +170,15 @@ def writing_task(
         Subject/session seed (same seed -> identical log).
     duration_scale : float
         Multiplies every step duration (> 0).
+    layout : SensorLayout, optional
+        The instrumented object (default Matsuo's prism, :func:`pbd.sensing.matsuo_prism`); any
+        object-mounted layout: the grasps are placed on its object (:class:`pbd.synth.surface.GraspSurface`).
+    rate : float, optional
+        Sampling rate [Hz] (default the layout object's ``rate_hz``, else 33 Hz).
     sensor : FlexiForceModel, optional
         Pad model; default with the subject session's noise level.
-    settings, family, rate
-        Generator settings, or a family to draw them from, and a frame rate override, as for
+    settings, family
+        Generator settings, or a family to draw them from (``rate`` overrides their rate), as for
         :func:`pbd.synth.screw.screw_task` (the writing task uses the rate, tremor scale, sensor
         artefacts and annotator; its ramps are the task's own).
 
@@ -184,8 +191,7 @@ def writing_task(
     if not duration_scale > 0:
         raise ConfigError(f"duration_scale must be > 0, got {duration_scale!r}")
     settings = resolve_settings(seed, settings, family, rate, device="prism")
-    rate = PRISM_RATE_HZ if settings.rate is None else float(settings.rate)
-    layout = matsuo_prism()
+    layout, rate = synth_layout(layout, settings.rate, task="writing")
     st = streams(seed)
     subject = Subject.draw(seed, st.subject)
     if sensor is None:
@@ -217,7 +223,7 @@ def writing_task(
         info: dict[str, object] = {"step": step, "description": text, "group": group}
         g = {3: "carry", 2: "carry", 14: "carry_back"}.get(step, "pen" if 5 <= step <= 13 else None)
         if g is not None:
-            info["faces"] = sorted(set(faces_of[g].faces()))
+            info["faces"] = faces_of[g].touched(layout)
         phases.append(Phase(group, rng.uniform(lo, hi) * subject.tempo * duration_scale, info))
     bounds = phase_bounds(phases, rate)
     n = int(bounds[-1])
@@ -332,7 +338,7 @@ def writing_task(
             "protocol": "Matsuo 2009 IV-B writing task (16 steps in 8 groups I-VIII)",
             "labels": list(WRITING_GROUPS),
             "groups": {grp: [st_[0] for st_ in WRITING_STEPS if st_[2] == grp] for grp in WRITING_GROUPS},
-            "object_mass_kg": PRISM_MASS,
+            "object_mass_kg": PRISM_MASS if is_reference_prism(layout) else grasp_surface(layout).shape.mass_kg,
             "duration_scale": float(duration_scale),
         },
     )
