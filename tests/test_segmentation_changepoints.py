@@ -69,3 +69,23 @@ def test_auto_on_the_real_insole_walk_separates_stance_and_swing() -> None:
 def test_auto_finds_the_task_groups_on_a_tune_family_log(task: str, seed: int, lo: int, hi: int) -> None:
     log = TASKS[task](seed=seed, family="tune")
     assert lo <= EMSegmenter("auto").fit_log(log).n_primitives_ <= hi
+
+
+@pytest.mark.slow
+def test_reduced_heldout_reproduction() -> None:
+    """Two subjects of the held-out settings family (docs/segmentation.md, validation protocol)."""
+    from pbd.segmentation import evaluate_labels
+
+    rot = {"clockwise": "rotation", "counterclockwise": "rotation"}
+    k3 = {**rot, "approach": "approach/release", "release": "approach/release"}
+    for seed in (400, 401):
+        log = TASKS["screw"](seed=seed, family="heldout")
+        m2 = EMSegmenter(2).fit_log(log)
+        r2 = evaluate_labels(m2.labels_, log.labels, log.time, label_map=rot, ignore=("approach", "release"))
+        assert r2["accuracy"] >= 0.97
+        m3 = EMSegmenter(3, temporal="rate").fit_log(log)
+        assert evaluate_labels(m3.labels_, log.labels, log.time, label_map=k3)["accuracy"] >= 0.85
+        assert 2 <= EMSegmenter("auto").fit_log(log).n_primitives_ <= 3
+        raw = EMSegmenter(2, features="raw", scaling="none", smoothing="none", covariance_type="full").fit_log(log)
+        r_raw = evaluate_labels(raw.labels_, log.labels, log.time, label_map=rot, ignore=("approach", "release"))
+        assert r_raw["accuracy"] < r2["accuracy"] - 0.05
