@@ -42,7 +42,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--method", choices=("cfi", "raw", "tactile"), default="cfi", help="default cfi")
     p.add_argument("--k", type=_k, default=2, metavar="K|auto", help="number of primitives, or auto (default 2)")
     p.add_argument(
-        "--smoothing", choices=("hmm", "none"), default="hmm", help="HMM decoding or per-frame (default hmm)"
+        "--smoothing",
+        choices=("hmm", "none"),
+        default=None,
+        help="hmm: sticky-HMM / frame-rate decoding; none: per-frame MAP (EM) or 500 ms window MAP (tactile). "
+        "Default: hmm for a new fit, the model's stored setting with --model (given, it overrides the model's)",
     )
     p.add_argument("--features", choices=("cfi", "raw"), default=None, help="EM features (overrides --method cfi|raw)")
     p.add_argument(
@@ -167,7 +171,15 @@ def run_segment(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - t0
     seq.save(args.output, overwrite=args.force)
     scores = getattr(model, "scores_", None)
-    if scores:
+    if scores and scores[0].get("k_selection") == "changepoint":
+        s = scores[0]
+        seps = ", ".join(f"{h:.1f}" for h in s["merge_separations"][: max(model.n_primitives_ + 2, 4)])
+        print(
+            f"K selection by change points: {s['n_segments']} segments; separations of the segment kinds merged "
+            f"at K -> K-1 (largest first, in within-segment sd): {seps or 'none'}; cut at {s['separation']:g} sd "
+            f"-> K = {model.n_primitives_}"
+        )
+    elif scores:
         print("K selection (smaller criterion is better; plain BIC and ICL for comparison):")
         print(f"  {'K':>2} {'criterion':>11} {'BIC':>11} {'ICL':>11} {'switches':>8}")
         for s in scores:

@@ -47,8 +47,9 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--smoothing",
         choices=("none", "hmm"),
-        default="none",
-        help="decoding stored in the model: window MAP (paper) or frame-rate HMM (default none)",
+        default="hmm",
+        help="decoding stored in the model: window MAP (paper) or frame-rate HMM (default hmm; "
+        "`pbd segment --smoothing` overrides it)",
     )
     p.add_argument(
         "--dwell",

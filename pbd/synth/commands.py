@@ -1,5 +1,5 @@
-"""``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N] [--layout L.json] [--rate HZ]``,
-``pbd synth --list``."""
+"""``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N] [--layout L.json] [--rate HZ]
+[--family tune|heldout|wide]``, ``pbd synth --list``."""
 
 from __future__ import annotations
 
@@ -51,7 +51,14 @@ def register(subparsers: Any) -> None:
         type=number(0, 100000, low_open=True),
         default=None,
         metavar="HZ",
-        help="sampling rate [Hz] (screw, writing; default 33)",
+        help="sampling rate [Hz] (every task; default: the device's, 33 prism / 500 glove)",
+    )
+    p.add_argument(
+        "--family",
+        choices=("tune", "heldout", "wide"),
+        default=None,
+        help="draw the generator settings (ramps, drift, sensor artefacts, rate, annotator, glove) from this "
+        "family per seed (docs/synth.md; default: the embedded demos' settings)",
     )
     p.add_argument("--list", action="store_true", help="list the tasks and exit")
     p.set_defaults(func=run)
@@ -82,6 +89,8 @@ def run(args: argparse.Namespace) -> int:
         kw["layout"] = SensorLayout.load_json(args.layout)
     if args.rate is not None:
         kw["rate"] = args.rate
+    if args.family is not None:
+        kw["family"] = args.family
     from pbd._io import check_output_path
     from pbd.logs import save
 

@@ -42,6 +42,7 @@ from pbd.sensing.layout import SensorLayout
 from pbd.sensing.prism import PRISM_MASS
 from pbd.synth.grasps import Contact, Grasp, grasp_surface, is_reference_prism, synth_layout
 from pbd.synth.sensor_model import FlexiForceModel
+from pbd.synth.settings import DemoSettings, resolve_settings
 from pbd.synth.subject import Subject, streams
 from pbd.synth.timeline import ForceTrajectory, Phase, phase_bounds, render_log, smoothstep, tremor
 
@@ -157,6 +158,8 @@ def writing_task(
     duration_scale: float = 1.0,
     sensor: FlexiForceModel | None = None,
     layout: SensorLayout | None = None,
+    settings: DemoSettings | None = None,
+    family: str | None = None,
     rate: float | None = None,
 ) -> DemoLog:
     """Synthesize the writing task of Matsuo IV-B for subject ``seed``.
@@ -174,6 +177,10 @@ def writing_task(
         Sampling rate [Hz] (default the layout object's ``rate_hz``, else 33 Hz).
     sensor : FlexiForceModel, optional
         Pad model; default with the subject session's noise level.
+    settings, family
+        Generator settings, or a family to draw them from (``rate`` overrides their rate), as for
+        :func:`pbd.synth.screw.screw_task` (the writing task uses the rate, tremor scale, sensor
+        artefacts and annotator; its ramps are the task's own).
 
     Returns
     -------
@@ -183,7 +190,8 @@ def writing_task(
     """
     if not duration_scale > 0:
         raise ConfigError(f"duration_scale must be > 0, got {duration_scale!r}")
-    layout, rate = synth_layout(layout, rate, task="writing")
+    settings = resolve_settings(seed, settings, family, rate, device="prism")
+    layout, rate = synth_layout(layout, settings.rate, task="writing")
     st = streams(seed)
     subject = Subject.draw(seed, st.subject)
     if sensor is None:
@@ -236,7 +244,7 @@ def writing_task(
             act = act * (1.0 + tremor_amp * (common + own) / np.sqrt(2.0))
             traj.add(fps[c], act)
 
-    tremor_amp = np.full(n, subject.tremor)
+    tremor_amp = np.full(n, settings.tremor_scale * subject.tremor)
     for step in (7, 9, 11):  # moving the tip: more tremor
         tremor_amp[bounds[s(step)] : bounds[s(step) + 1]] *= 1.6
 
@@ -325,6 +333,7 @@ def writing_task(
         pads=pads,
         noise_rng=noise,
         rate=rate,
+        settings=settings,
         extra_meta={
             "protocol": "Matsuo 2009 IV-B writing task (16 steps in 8 groups I-VIII)",
             "labels": list(WRITING_GROUPS),
