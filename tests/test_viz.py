@@ -263,6 +263,32 @@ def test_other_devices_rates_and_time_origins(tmp_path, seed, rate, t0, saturati
     assert sorted(rec.static_value("/features/regions", "SeriesLines:names")) == sorted(lay.region_names)
 
 
+@pytest.mark.parametrize(("export", "n_sensors", "cfi"), [("fscan_insole_60x21.asf", 955, True),
+                                                         ("iscan_finger_28x28.csv", 484, False)])  # fmt: skip
+def test_real_tekscan_exports(tmp_path, export, n_sensors, cfi) -> None:
+    """Real Tekscan exports (tests/data/tekscan): newtons (F-Scan) and raw counts without a calibration (I-Scan)."""
+    from pathlib import Path
+
+    src = Path(__file__).parent / "data" / "tekscan" / export
+    assert main(["import", "tekscan", str(src), "-o", str(tmp_path / "t.h5")]) == 0
+    log = logs.load(tmp_path / "t.h5")
+    assert main(["view", str(tmp_path / "t.h5"), "--rrd", str(tmp_path / "t.rrd")]) == 0
+    rec = read_recording(tmp_path / "t.rrd")
+    pos = np.asarray(rec.static_value("/sensors", "Points3D:positions"))
+    assert pos.shape == (n_sensors, 3) and log.n_sensors == n_sensors
+    _, radii = rec.array("/sensors", "Points3D:radii")
+    assert radii.shape[1] == n_sensors
+    i, j = np.unravel_index(np.argmax(log.readings), log.readings.shape)
+    k = int(np.searchsorted(decimated_frames(log.time, 30.0), i))
+    if decimated_frames(log.time, 30.0)[k] == i:  # the frame of the largest reading is drawn: largest radius
+        a, b = RADIUS_FRACTIONS
+        assert radii[k, j] == pytest.approx((a + b) * _spacing(log.layout.positions), rel=1e-6)
+    assert ("/features/cfi" in rec.entities) == cfi
+    assert ("/sensors/forces" in rec.entities) == cfi
+    if not cfi:
+        assert "no CFI" in rec.static_value("/meta", "TextDocument:text")[0]
+
+
 def test_decimation_closed_form() -> None:
     t = np.arange(1000) / 500.0
     assert decimated_frames(t, 50.0).tolist() == [*range(0, 1000, 10), 999]

@@ -24,7 +24,7 @@ from pbd.primitives import PrimitiveSequence
 from pbd.viz._rerun import import_rerun
 from pbd.viz.blueprint import make_blueprint
 from pbd.viz.execution import is_execution_log, log_execution
-from pbd.viz.features import log_features
+from pbd.viz.features import in_newtons, log_features
 from pbd.viz.force_arrows import ARROW_SCALE, log_force_arrows
 from pbd.viz.force_style import full_scale
 from pbd.viz.labels import log_labels, primitive_names
@@ -67,6 +67,11 @@ def _meta_text(log: DemoLog, kind: str, source: str | None) -> str:
         f"- task: {m.get('task') or '-'}, subject: {m.get('subject') or '-'}",
         f"- {log.n_frames} frames, {log.duration:.3f} s, {log.rate:g} Hz",
     ]
+    if not in_newtons(log.layout):
+        lines.append(
+            f"- readings in {log.layout.reading_units!r} without a calibration: no CFI, no force arrows "
+            "(add a calibration {gain, offset} to the layout)"
+        )
     if kind == "execution":
         lines.append(f"- robot: {m.get('robot')}, fixture: {m.get('fixture', '-')}")
     lines.append(f"- force arrows: {ARROW_SCALE * 1000:g} mm per N, head at the contact point")
@@ -120,7 +125,8 @@ def write_recording(
             logged["sensors"].update(
                 log_sensor_points(rec, rr, "sensors", log.layout, log.time[frames], log.readings[frames], scale=scale)
             )
-            if not is_glove_layout(log.layout):  # a glove's map is flat: its arrows would all point along -z
+            # a glove's map is flat (its arrows would all point along -z); raw readings have no newtons
+            if not is_glove_layout(log.layout) and in_newtons(log.layout):
                 logged["sensors"]["forces"] = log_force_arrows(
                     rec, rr, "sensors/forces", log.time[frames], log.layout.positions, log.forces()[frames]
                 )
