@@ -121,17 +121,17 @@ def log_execution(
             log_force_arrows(rec, rr, f"world/forces/{name}", t, origins, f[k], labels=tips, color=_FORCE_COLORS[name])
             _series(rec, rr, f"robot/force/{name}", log.channel_times(channel), np.linalg.norm(f, axis=-1), tips)
         done["arrows"] = m
-    for name, unit_name in (("tau", "tau"), ("q", "q")):
+    for name in ("tau", "q"):
         if name in ch:
             v = np.asarray(ch[name], dtype=np.float64)
-            names = joints if len(joints) == v.shape[1] else [f"{unit_name}{j}" for j in range(v.shape[1])]
+            names = joints if len(joints) == v.shape[1] else [f"joint{j}" for j in range(v.shape[1])]
             _series(rec, rr, f"robot/{name}", log.channel_times(name), v, names)
             done[name] = v.shape
     if "primitive" in ch:
         given = primitive_names or {}
-        names = {int(i): given.get(int(i), "none" if i < 0 else f"P{int(i)}") for i in np.unique(ch["primitive"])}
+        lane = {int(i): given.get(int(i), "none" if i < 0 else f"P{int(i)}") for i in np.unique(ch["primitive"])}
         done["primitive_changes"] = log_state_changes(
-            rec, rr, "labels/primitive", log.channel_times("primitive"), ch["primitive"], names
+            rec, rr, "labels/primitive", log.channel_times("primitive"), ch["primitive"], lane
         )
     if "phase" in ch:
         kinds = log.meta.get("phase_kinds") or []
