@@ -179,6 +179,46 @@ def test_demo_force_arrows_are_the_normal_forces(screw_demo, screw_demo_rrd) -> 
     assert pressed.sum() >= 3 and np.all(np.einsum("ij,ij->i", vec[i], lay.normals)[pressed] < 0)
 
 
+def _mesh_volume(v: np.ndarray, f: np.ndarray) -> float:
+    """Volume of a closed, outward-wound triangle mesh (divergence theorem)."""
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
+def test_demo_object_is_the_prism_under_its_pads(screw_demo, screw_demo_rrd) -> None:
+    _, rec = screw_demo_rrd
+    v = np.asarray(rec.static_value("/sensors/object", "Mesh3D:vertex_positions"), dtype=np.float64)
+    f = np.asarray(rec.static_value("/sensors/object", "Mesh3D:triangle_indices"), dtype=np.int64)
+    obj = screw_demo.layout.object
+    r, h = obj["circumradius"], obj["height"]
+    assert len(v) == 12 and len(f) == 20  # 6 sides x 2 + 2 hexagons x 4
+    assert _mesh_volume(v, f) == pytest.approx(1.5 * np.sqrt(3) * r**2 * h, rel=1e-6)  # hexagonal prism
+    # every pad on the surface: on its face's plane (apothem along its normal), inside the others
+    lay = screw_demo.layout
+    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    signed = np.einsum("fi,pfi->pf", n, lay.positions[:, None, :] - v[f[:, 0]][None])
+    np.testing.assert_allclose(signed.max(axis=1), 0.0, atol=1e-6)
+
+
+def test_other_objects_get_the_hull_of_their_sensors(tmp_path) -> None:
+    rng = np.random.default_rng(5)
+    lay = _box_layout(6, rng, None)
+    log = DemoLog(np.arange(10) / 50.0, rng.uniform(0, 5, (10, lay.n_sensors)), lay, None, {})
+    write_recording(log, tmp_path / "b.rrd")
+    rec = read_recording(tmp_path / "b.rrd")
+    v = np.asarray(rec.static_value("/sensors/object", "Mesh3D:vertex_positions"), dtype=np.float64)
+    f = np.asarray(rec.static_value("/sensors/object", "Mesh3D:triangle_indices"), dtype=np.int64)
+    from scipy.spatial import ConvexHull
+
+    assert _mesh_volume(v, f) == pytest.approx(ConvexHull(lay.positions).volume, rel=1e-5)
+    # a flat device (all sensors on a plane): no object
+    flat = SensorLayout("mat", ("a", "b", "c", "d"), np.array([[0, 0, 0], [0.01, 0, 0], [0, 0.01, 0], [0.01, 0.01, 0]]),
+                        np.tile([0.0, 0, 1], (4, 1)))  # fmt: skip
+    write_recording(DemoLog(np.arange(3) / 10.0, np.ones((3, 4)), flat, None, {}), tmp_path / "m.rrd")
+    assert "/sensors/object" not in read_recording(tmp_path / "m.rrd").entities
+
+
 def test_demo_cfi_series_matches_an_svd(screw_demo, screw_demo_rrd) -> None:
     _, rec = screw_demo_rrd
     assert rec.static_value("/features/cfi", "SeriesLines:names") == list(CFI_NAMES)

@@ -1,7 +1,8 @@
 """One log (demo or execution) -> one rerun recording (.rrd): the library call behind ``pbd view``.
 
 What is logged where is listed in ``docs/viz.md``; in short, for every log: ``sensors`` (the
-layout's points coloured and sized by reading), ``sensors/forces`` (their force vectors as
+layout's points coloured and sized by reading), ``sensors/object`` (the instrumented object),
+``sensors/forces`` (their force vectors as
 arrows), ``features/cfi`` and ``features/regions`` (time
 series), ``labels/ground_truth`` and, with a primitive sequence, ``labels/primitives``; for an
 execution log in addition the posed MuJoCo scene (``world/bodies``), the pads on the replica
@@ -28,6 +29,7 @@ from pbd.viz.features import in_newtons, log_features
 from pbd.viz.force_arrows import ARROW_SCALE, log_force_arrows
 from pbd.viz.force_style import full_scale
 from pbd.viz.labels import log_labels, primitive_names
+from pbd.viz.object_shape import log_object_shape
 from pbd.viz.sensors import log_sensor_points
 from pbd.viz.timeline import DEFAULT_MAX_RATE, decimated_frames
 
@@ -125,6 +127,7 @@ def write_recording(
             logged["sensors"].update(
                 log_sensor_points(rec, rr, "sensors", log.layout, log.time[frames], log.readings[frames], scale=scale)
             )
+            logged["sensors"]["object_triangles"] = log_object_shape(rec, rr, "sensors/object", log.layout)
             # a glove's map is flat (its arrows would all point along -z); raw readings have no newtons
             if not is_glove_layout(log.layout) and in_newtons(log.layout):
                 logged["sensors"]["forces"] = log_force_arrows(

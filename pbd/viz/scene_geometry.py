@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pbd.viz.object_shape import vertex_normals
 from pbd.viz.timeline import time_column
 
 __all__ = ["BODIES_ROOT", "BodyPoses", "body_poses", "drawn_geoms", "log_body_poses", "log_static_geometry"]
@@ -108,12 +109,7 @@ def _mesh(model: Any, g: int) -> tuple[NDArray[np.float64], NDArray[np.int32], N
     R = _rotmat(model.geom_quat[g])
     v = np.asarray(model.mesh_vert[va : va + vn], dtype=np.float64) @ R.T + model.geom_pos[g]
     f = np.asarray(model.mesh_face[fa : fa + fn], dtype=np.int32)
-    fnorm = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])  # length = 2 x area
-    n = np.zeros_like(v)
-    for k in range(3):
-        np.add.at(n, f[:, k], fnorm)
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    return v, f, n
+    return v, f, vertex_normals(v, f)
 
 
 def log_static_geometry(rec: Any, rr: Any, model: Any) -> dict[str, int]:
