@@ -16,6 +16,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pbd.cli_args import integer
+from pbd.errors import RobotModelError
+
 __all__ = ["register"]
 
 _LOG_SUFFIXES = (".h5", ".hdf5")
@@ -38,8 +41,8 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--fixture", default="free", choices=["free", "hinge", "fixed"], help="object fixture")
     p.add_argument("--camera", default="overview", help="camera name (default overview)")
-    p.add_argument("--width", type=int, default=960)
-    p.add_argument("--height", type=int, default=720)
+    p.add_argument("--width", type=integer(1, 16384), default=960)
+    p.add_argument("--height", type=integer(1, 16384), default=720)
     p.add_argument("--no-pads", action="store_true", help="do not draw the pads")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     p.set_defaults(func=_cmd_render)
@@ -108,14 +111,17 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    from pbd.robot.config import known_robots
+    from pbd.robot.config import known_robots, no_robots_message
     from pbd.robot.grasp_posture import default_prism_contacts
     from pbd.robot.hand_model import load_hand
     from pbd.robot.scene import build_scene
     from pbd.sensing import matsuo_prism
 
     if not args.name:
-        for name in known_robots():
+        names = known_robots()
+        if not names:
+            raise RobotModelError(no_robots_message())
+        for name in names:
             print(name)
         return 0
     hand = load_hand(args.name)
