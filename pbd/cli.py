@@ -19,8 +19,8 @@ module's register function, as ``pbd.segmentation.commands`` does for ``train-ta
 listed only in :data:`COMMAND_MODULES` still works, but is imported on every call.
 
 Exit status (the epilog of ``pbd --help`` and ``docs/cli.md``): 0 done and passed; 1 done, but
-the evaluation failed its thresholds (``pbd run``, ``pbd evaluate``) or a batch item failed
-(``pbd batch``); 2 user error (bad option, file or value: one ``pbd: error: ...`` line on
+the evaluation failed its thresholds (``pbd run``, ``pbd evaluate``) or a batch item failed or
+failed its thresholds (``pbd batch``); 2 user error (bad option, file or value: one ``pbd: error: ...`` line on
 stderr); 130 interrupted (Ctrl-C).
 """
 
@@ -61,6 +61,7 @@ EXIT_INTERRUPTED = 130
 COMMAND_MODULES = (
     "pbd.logs.commands",  # import, info
     "pbd.synth.commands",  # synth
+    "pbd.objects.commands",  # object
     "pbd.segmentation.commands",  # segment, train-tactile, evaluate-segmentation
     "pbd.robot.commands",  # render
     "pbd.control.commands",
@@ -81,6 +82,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "print or write a sensor layout JSON (prism, glove, a .json to check, a .h5 log's layout)",
     ),
     "synth": ("pbd.synth.commands", "write a synthetic demonstration (a paper's protocol with ground-truth labels)"),
+    "object": (
+        "pbd.objects.commands",
+        "show the object of a sensor layout (explicit, or inferred from the pads' positions and normals)",
+    ),
     "segment": (
         "pbd.segmentation.commands",
         "segment a demo log into primitives (EM on the CFI, raw pads, or the tactile classifier)",
@@ -129,7 +134,8 @@ _DESCRIPTION = (
 _EPILOG = """\
 exit status:
   0    done (and the evaluation, if any, passed its thresholds)
-  1    done, but the evaluation failed its thresholds (run, evaluate) or a batch item failed (batch)
+  1    done, but the evaluation failed its thresholds (run, evaluate), or a batch item failed or failed
+       its thresholds (batch; the first item's reason on one stderr line)
   2    user error: a bad option, file or value; one line 'pbd: error: ...' on stderr
   130  interrupted (Ctrl-C)
 
