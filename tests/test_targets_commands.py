@@ -52,7 +52,7 @@ def test_targets_command_writes_targets_and_embedded_copy(sequence_file, tmp_pat
     [
         (["--robot", "nope", "-o", "x.json"], "unknown robot"),
         (["--robot", "allegro_right"], "--output"),
-        (["--robot", "allegro_right", "-o", "x.json", "--wrench", "1,2"], "6 numbers"),
+        (["--robot", "allegro_right", "-o", "x.json", "--wrench", "1,2"], "6 comma-separated finite numbers"),
     ],
 )
 def test_targets_command_errors(sequence_file, tmp_path, capsys, extra, message, monkeypatch) -> None:
@@ -80,6 +80,19 @@ def test_targets_command_on_a_glove_sequence_matches_the_pipeline(tmp_path, caps
     assert 0.0 < scale <= 1.0 and scale == pytest.approx(want.params[HUMAN_FORCE_SCALE_KEY])
     for pid in want.ids:
         np.testing.assert_allclose(got.for_primitive(pid).forces, want.for_primitive(pid).forces, atol=1e-9)
-    assert main(["targets", str(seq_path), "--robot", "trifinger", "-o", str(tmp_path / "u.json"),
-                 "--human-force-scale", "3"]) == 2
+    assert (
+        main(
+            [
+                "targets",
+                str(seq_path),
+                "--robot",
+                "trifinger",
+                "-o",
+                str(tmp_path / "u.json"),
+                "--human-force-scale",
+                "3",
+            ]
+        )
+        == 2
+    )
     assert "--human-force-scale" in capsys.readouterr().err
