@@ -61,6 +61,7 @@ EXIT_INTERRUPTED = 130
 COMMAND_MODULES = (
     "pbd.logs.commands",  # import, info
     "pbd.synth.commands",  # synth
+    "pbd.objects.commands",  # object
     "pbd.segmentation.commands",  # segment, train-tactile, evaluate-segmentation
     "pbd.robot.commands",  # render
     "pbd.control.commands",
@@ -81,6 +82,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "print or write a sensor layout JSON (prism, glove, a .json to check, a .h5 log's layout)",
     ),
     "synth": ("pbd.synth.commands", "write a synthetic demonstration (a paper's protocol with ground-truth labels)"),
+    "object": (
+        "pbd.objects.commands",
+        "show the object of a sensor layout (explicit, or inferred from the pads' positions and normals)",
+    ),
     "segment": (
         "pbd.segmentation.commands",
         "segment a demo log into primitives (EM on the CFI, raw pads, or the tactile classifier)",

@@ -33,6 +33,12 @@ def register(subparsers: Any) -> None:
         help="how the object is held (default hinge: turns about its axis with damping)",
     )
     p.add_argument(
+        "--object",
+        default=None,
+        metavar="NAME",
+        help="what a glove demo's hand held (hand-mounted sensors): mug (default: the layout's object.held, else mug)",
+    )
+    p.add_argument(
         "--time-scale", type=number(0, low_open=True), default=1.0, help="execution time per demo time (default 1)"
     )
     p.add_argument("--seed", type=seed, default=0, help="random state of the segmenter")
@@ -74,6 +80,7 @@ def _run(args: argparse.Namespace) -> int:
             overwrite=args.force,
             fixture=args.fixture,
             time_scale=args.time_scale,
+            held_object=args.object,
         )
     except KeyboardInterrupt as exc:
         print(f"pbd run: {exc or 'interrupted'}", file=sys.stderr)

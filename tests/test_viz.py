@@ -23,9 +23,9 @@ from pbd.logs import DemoLog
 from pbd.primitives import PrimitiveSequence
 from pbd.resources import demos_dir
 from pbd.sensing import SensorLayout
-from pbd.viz import read_recording, write_recording
-from pbd.viz.execution import ARROW_SCALE
+from pbd.viz import blueprint_views, read_recording, write_recording
 from pbd.viz.features import CFI_NAMES
+from pbd.viz.force_arrows import ARROW_SCALE
 from pbd.viz.force_style import RADIUS_FRACTIONS, RAMP
 from pbd.viz.timeline import decimated_frames
 
@@ -76,15 +76,18 @@ def screw_demo_rrd(screw_demo, screw_primitives, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def screw_run(screw_demo, tmp_path_factory):
-    """`pbd run --rrd` on the first 11.5 s of the screw demo (noncontact, approach, clockwise, release)."""
+    """`pbd run --rrd` on the first 8.2 s of the screw demo (noncontact, approach, clockwise, release).
+
+    The default contact selection (~40 s here) is skipped: what is tested is the recording.
+    """
     from pbd.pipeline import run_pipeline
 
     d = screw_demo
-    n = 382
+    n = 272
     short = DemoLog(d.time[:n], d.readings[:n], d.layout, d.labels[:n], dict(d.meta))
     tmp = tmp_path_factory.mktemp("screw_run")
     logs.save(short, tmp / "demo.h5")
-    s = run_pipeline(tmp / "demo.h5", out_dir=tmp / "out", progress=False, rrd=True)
+    s = run_pipeline(tmp / "demo.h5", out_dir=tmp / "out", progress=False, rrd=True, targets_params={"select": False})
     out = tmp / "out"
     return (
         s,
@@ -125,6 +128,12 @@ def test_demo_recording_has_the_expected_entities(screw_demo_rrd) -> None:
         rec.entities
     )
     assert not any(e.startswith("/world") or e.startswith("/robot") for e in rec.entities)
+    assert blueprint_views(summary.path) == {
+        "sensors": "3D",
+        "features/cfi": "TimeSeries",
+        "features/regions": "TimeSeries",
+        "labels": "StateTimeline",
+    }
 
 
 def test_demo_sensor_points_positions_and_sizes(screw_demo, screw_demo_rrd) -> None:
@@ -155,6 +164,21 @@ def test_demo_sensor_points_positions_and_sizes(screw_demo, screw_demo_rrd) -> N
         np.testing.assert_array_equal(rgb[zero[0]], RAMP[0, 1:])
 
 
+def test_demo_force_arrows_are_the_normal_forces(screw_demo, screw_demo_rrd) -> None:
+    _, rec = screw_demo_rrd
+    lay = screw_demo.layout
+    _t, vec = rec.array("/sensors/forces", "Arrows3D:vectors")
+    _, org = rec.array("/sensors/forces", "Arrows3D:origins")
+    assert vec.shape == (screw_demo.n_frames, 60, 3)
+    i = int(np.argmax(screw_demo.readings.max(1)))
+    # f_j = -F_j n_j (Matsuo 2009, normal-force sensors): into the object, head at the pad
+    f = -screw_demo.readings[i][:, None] * lay.normals
+    np.testing.assert_allclose(vec[i], f * ARROW_SCALE, **F32)
+    np.testing.assert_allclose(org[i] + vec[i], lay.positions, **F32)
+    pressed = screw_demo.readings[i] > 0  # (sensor offset noise reads slightly negative: outward)
+    assert pressed.sum() >= 3 and np.all(np.einsum("ij,ij->i", vec[i], lay.normals)[pressed] < 0)
+
+
 def test_demo_cfi_series_matches_an_svd(screw_demo, screw_demo_rrd) -> None:
     _, rec = screw_demo_rrd
     assert rec.static_value("/features/cfi", "SeriesLines:names") == list(CFI_NAMES)
@@ -168,7 +192,9 @@ def test_demo_cfi_series_matches_an_svd(screw_demo, screw_demo_rrd) -> None:
     _, regions = rec.array("/features/regions", "Scalars:scalars")
     names = rec.static_value("/features/regions", "SeriesLines:names")
     k = names.index(lay.region_names[2])
-    np.testing.assert_allclose(regions[:, k], screw_demo.readings[:, lay.region_indices()[names[k]]].mean(1))
+    np.testing.assert_allclose(
+        regions[:, k], screw_demo.readings[:, lay.region_indices()[names[k]]].mean(1), atol=1e-12
+    )
 
 
 def test_demo_label_lanes_encode_every_frame(screw_demo, screw_primitives, screw_demo_rrd) -> None:
@@ -262,7 +288,10 @@ def test_pbd_run_rrd_writes_the_execution_recording(screw_run) -> None:
         "/labels/phase",
         "/features/cfi",
     } <= rec.entities
-    assert ex.n_frames == 382
+    assert ex.n_frames == 272
+    views = blueprint_views(s["paths"]["rrd"])
+    assert views["world"] == "3D" and views["robot/force"] == views["robot/tau"] == "TimeSeries"
+    assert len(views) == 7  # + sensors, features/cfi, features/regions, labels
 
 
 def _frame_state(ex, scene, t: float):
@@ -332,7 +361,8 @@ def test_execution_pads_and_force_arrows(screw_run) -> None:
     ct = ex.channel_times("force_meas")
     step = int(np.searchsorted(ct, ta[k] + 1e-9, side="right") - 1)
     np.testing.assert_allclose(vec[k], ex.channels["force_meas"][step] * ARROW_SCALE, **F32)
-    np.testing.assert_allclose(org[k], ex.channels["contact_points"][step], **F32)
+    # the arrow's head at the contact point: it pushes onto the surface
+    np.testing.assert_allclose(org[k] + vec[k], ex.channels["contact_points"][step], **F32)
     assert np.linalg.norm(vec[k], axis=1).max() > 1.0 * ARROW_SCALE  # a real grasp: > 1 N on some tip
     _, tgt = rec.array("/world/forces/target", "Arrows3D:vectors")
     np.testing.assert_allclose(tgt[k], ex.channels["force_target"][step] * ARROW_SCALE, **F32)
@@ -365,6 +395,7 @@ def test_mug_execution_recording(mug_run) -> None:
     np.testing.assert_allclose(np.asarray(rec.static_value("/sensors", "Points3D:positions")), lay.positions, **F32)
     assert "/features/cfi" not in rec.entities  # a glove: region means only
     assert "/world/pads" not in rec.entities  # the glove's sensors are on the hand
+    assert "/sensors/forces" not in rec.entities
     assert len(rec.static_value("/features/regions", "SeriesLines:names")) == 15
     # 500 Hz pad frames under the 30 Hz cap: every 17th frame (and the last)
     _t, radii = rec.array("/sensors", "Points3D:radii")
@@ -403,6 +434,35 @@ def test_cli_view_default_path_force_and_errors(tmp_path, capsys, monkeypatch, s
     if sys.platform.startswith("linux"):
         assert main(["view", str(log), "--rrd", str(tmp_path / "z.rrd"), "--spawn"]) == 2
         assert "display" in capsys.readouterr().err
+
+
+def test_cli_spawn_opens_the_viewer_on_the_file(tmp_path, monkeypatch, capsys) -> None:
+    import subprocess
+
+    calls = []
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(subprocess, "Popen", lambda cmd, **kw: calls.append(cmd))
+    out = tmp_path / "w.rrd"
+    assert main(["view", str(demos_dir() / "writing.h5"), "--rrd", str(out), "--spawn"]) == 0
+    assert out.is_file() and len(calls) == 1 and calls[0][-1] == str(out) and "rerun" in " ".join(calls[0])
+    assert "viewer:" in capsys.readouterr().out
+
+
+def test_cli_hostile_execution_logs(tmp_path, capsys, screw_run) -> None:
+    _, ex, _, _ = screw_run
+    bad = DemoLog(ex.time, ex.readings, ex.layout, None, {**ex.meta, "robot": "no_such_robot"}, ex.channels,
+                  ex.channel_time)  # fmt: skip
+    logs.save(bad, tmp_path / "bad_robot.h5")
+    assert main(["view", str(tmp_path / "bad_robot.h5"), "--rrd", str(tmp_path / "a.rrd")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pbd: error:") and "no_such_robot" in err and len(err.strip().splitlines()) == 1
+    ch = dict(ex.channels)
+    ch["mj_qpos"] = ch["mj_qpos"][:, :5]
+    logs.save(DemoLog(ex.time, ex.readings, ex.layout, None, ex.meta, ch, ex.channel_time), tmp_path / "bad_q.h5")
+    assert main(["view", str(tmp_path / "bad_q.h5"), "--rrd", str(tmp_path / "b.rrd")]) == 2
+    assert "mj_qpos has 5 values per frame" in capsys.readouterr().err
+    assert not (tmp_path / "a.rrd").exists() and not (tmp_path / "b.rrd").exists()  # no half-written file
+    assert not list(tmp_path.glob(".*.tmp"))
 
 
 def test_missing_rerun_names_the_extra(monkeypatch, capsys, tmp_path) -> None:
