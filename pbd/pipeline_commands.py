@@ -6,7 +6,30 @@ import argparse
 import sys
 from typing import Any
 
+from pbd._command_io import ROBOT, Arg, OutDir, command_io
+
 __all__ = ["register"]
+
+RUN_FILES = (
+    "primitives.json",
+    "model.json",
+    "targets.json",
+    "exec.h5",
+    "exec.mp4",
+    "report/report.json",
+    "report/report.md",
+    "report/*.png",
+)
+"""What ``pbd run`` writes into --out (pbd.pipeline.OUTPUT_FILES, figures and the video)."""
+
+
+def _demo_files(value: Any, args: argparse.Namespace) -> list[Any]:
+    """DEMO, or the embedded screw demo it defaults to."""
+    if value:
+        return [value]
+    from pbd.resources import demos_dir
+
+    return [demos_dir() / "screw.h5"]
 
 
 def register(subparsers: Any) -> None:
@@ -34,7 +57,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--video", action="store_true", help="also render exec.mp4 (offscreen)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs in --out")
-    p.set_defaults(func=_run)
+    p.set_defaults(
+        func=command_io(
+            _run,
+            inputs=(Arg("demo", _demo_files), "model", ROBOT),
+            out_dirs=(OutDir("out", RUN_FILES, default="pbd_run"),),
+            positional=("demo",),
+        )
+    )
 
 
 def _k(value: str) -> int | str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from pbd._command_io import ROBOT, command_io
 from pbd._io import check_output_path
 from pbd.errors import ConfigError
 
@@ -57,7 +58,11 @@ def register(sub: Any) -> None:
     p.add_argument("--max-steps", type=int, default=3, help="pad moves a fingertip may make from its default")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
-    p.set_defaults(func=run_targets)
+    p.set_defaults(
+        func=command_io(
+            run_targets, inputs=("primitives", ROBOT), outputs=("output", "embed"), positional=("primitives",)
+        )
+    )
 
 
 def _wrench(text: str) -> str | list[float]:

@@ -12,6 +12,8 @@ import argparse
 import math
 from typing import Any
 
+from pbd._command_io import ROBOT, command_io
+
 __all__ = ["SCHEMA", "register"]
 
 SCHEMA = "pbd.contact_forces/1"
@@ -34,7 +36,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--solver", default="daqp", help="qpsolvers solver name (default daqp)")
     p.add_argument("--out", default=None, help="write the forces as JSON to this path")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
-    p.set_defaults(func=_cmd_grasp_forces)
+    p.set_defaults(func=command_io(_cmd_grasp_forces, inputs=(ROBOT,), outputs=("out",), positional=("robot",)))
 
 
 def _cmd_grasp_forces(args: argparse.Namespace) -> int:

@@ -7,7 +7,12 @@ from typing import Any
 
 import numpy as np
 
+from pbd._command_io import OutDir, command_io
+
 __all__ = ["AlignedModel", "register"]
+
+REPORT_FILES = ("report.json", "report.md", "*.png")
+"""What ``pbd evaluate`` writes into its report folder."""
 
 
 def register(subparsers: Any) -> None:
@@ -28,7 +33,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("-o", "--output", required=True, help="report folder")
     p.add_argument("--seed", type=int, default=0, help="random state of a refitted segmenter")
     p.add_argument("--force", action="store_true", help="overwrite an existing report")
-    p.set_defaults(func=_evaluate)
+    p.set_defaults(
+        func=command_io(
+            _evaluate,
+            inputs=("execution", "demo", "primitives", "model", "targets"),
+            out_dirs=(OutDir("output", REPORT_FILES),),
+            positional=("execution",),
+        )
+    )
 
 
 class AlignedModel:

@@ -8,10 +8,18 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pbd._command_io import ROBOT, Arg, command_io
 from pbd.errors import ConfigError, SceneError
 from pbd.pipeline import HINGE_DAMPING
 
 __all__ = ["register"]
+
+
+def _replay_out(value: Any, args: argparse.Namespace) -> list[Path]:
+    """The MP4 ``pbd replay`` writes: --out, else the log's name with .mp4 (none with --viewer)."""
+    if args.viewer:
+        return []
+    return [Path(value) if value else Path(args.log).with_suffix(".mp4")]
 
 
 def register(subparsers: Any) -> None:
@@ -43,7 +51,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--video", metavar="MP4", help="also render the execution to this MP4 (offscreen)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
-    p.set_defaults(func=_execute)
+    p.set_defaults(
+        func=command_io(
+            _execute,
+            inputs=("primitives", "targets", ROBOT),
+            outputs=("output", "video"),
+            positional=("primitives",),
+        )
+    )
 
     r = subparsers.add_parser(
         "replay",
@@ -62,7 +77,7 @@ def register(subparsers: Any) -> None:
     r.add_argument("--speed", type=float, default=1.0, help="viewer playback speed (default 1)")
     r.add_argument("--no-progress", action="store_true")
     r.add_argument("--force", action="store_true", help="overwrite an existing MP4")
-    r.set_defaults(func=_replay)
+    r.set_defaults(func=command_io(_replay, inputs=("log",), outputs=(Arg("out", _replay_out),), positional=("log",)))
 
 
 def _execute(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pbd._command_io import command_io
 from pbd._io import check_output_path, to_jsonable
 from pbd.errors import ConfigError
 from pbd.logs.csv_import import import_csv
@@ -133,7 +134,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     c.add_argument("--task", help="task name stored in meta")
     c.add_argument("--subject", help="subject id stored in meta")
     c.add_argument("--force", action="store_true", help="overwrite an existing output")
-    c.set_defaults(func=_cmd_import_csv)
+    c.set_defaults(func=command_io(_cmd_import_csv, inputs=("csv", "layout"), outputs=("output",), positional=("csv",)))
 
     t = isub.add_parser(
         "tekscan",
@@ -149,7 +150,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     t.add_argument("--task", help="task name stored in meta")
     t.add_argument("--subject", help="subject id stored in meta")
     t.add_argument("--force", action="store_true", help="overwrite an existing output")
-    t.set_defaults(func=_cmd_import_tekscan)
+    t.set_defaults(
+        func=command_io(_cmd_import_tekscan, inputs=("export",), outputs=("output",), positional=("export",))
+    )
 
     i = subparsers.add_parser("info", help="one-screen summary of a .h5 log")
     i.add_argument("log", metavar="LOG.h5")
@@ -164,4 +167,4 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     lay.add_argument("layout", metavar="NAME_OR_JSON")
     lay.add_argument("-o", "--output", metavar="layout.json", help="write it here instead of printing")
     lay.add_argument("--force", action="store_true", help="overwrite an existing output")
-    lay.set_defaults(func=_cmd_layout)
+    lay.set_defaults(func=command_io(_cmd_layout, inputs=("layout",), outputs=("output",), positional=("layout",)))

@@ -16,9 +16,20 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pbd._command_io import Arg, command_io, robot_files
+
 __all__ = ["register"]
 
 _LOG_SUFFIXES = (".h5", ".hdf5")
+
+
+def _source_files(value: Any, args: argparse.Namespace) -> list[str | Path]:
+    """SCENE_OR_LOG -> the files it reads: the log, or the robot's TOML and URDF."""
+    if not value:
+        return []
+    if Path(value).suffix.lower() in _LOG_SUFFIXES:
+        return [value]
+    return [value, *robot_files(value, args)]
 
 
 def register(subparsers: Any) -> None:
@@ -42,7 +53,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--height", type=int, default=720)
     p.add_argument("--no-pads", action="store_true", help="do not draw the pads")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
-    p.set_defaults(func=_cmd_render)
+    p.set_defaults(
+        func=command_io(_cmd_render, inputs=(Arg("source", _source_files),), outputs=("out",), positional=("source",))
+    )
 
     r = subparsers.add_parser("robots", help="list the shipped robots or describe one")
     r.add_argument("name", nargs="?", help="robot name or .toml path")

@@ -9,6 +9,7 @@ import os
 import time
 from typing import Any
 
+from pbd._command_io import command_io
 from pbd._io import check_output_path
 from pbd.errors import ConfigError, SegmentationError
 from pbd.segmentation import tactile_commands
@@ -69,7 +70,14 @@ def register(subparsers: Any) -> None:
         "for pads with a resting load or offsets",
     )
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
-    p.set_defaults(func=run_segment)
+    p.set_defaults(
+        func=command_io(
+            run_segment,
+            inputs=("log", "model"),
+            outputs=("output", "save_model", "plot"),
+            positional=("log",),
+        )
+    )
 
     e = subparsers.add_parser(
         "evaluate-segmentation",

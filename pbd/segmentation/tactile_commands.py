@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from pbd._command_io import command_io
 from pbd._io import check_output_path
 
 __all__ = ["register", "run_train_tactile"]
@@ -45,7 +46,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--dwell", type=float, default=1.0, metavar="S", help="expected primitive duration for hmm [s]")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
-    p.set_defaults(func=run_train_tactile)
+    p.set_defaults(func=command_io(run_train_tactile, inputs=("train",), outputs=("output",), positional=("train",)))
 
 
 def run_train_tactile(args: argparse.Namespace) -> int:

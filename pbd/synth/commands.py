@@ -6,6 +6,7 @@ import argparse
 import math
 from typing import Any
 
+from pbd._command_io import command_io
 from pbd.errors import ConfigError
 
 __all__ = ["register"]
@@ -38,7 +39,7 @@ def register(subparsers: Any) -> None:
         help="perform the protocol's rotations N times (screw; e.g. 80 for a one-hour benchmark log)",
     )
     p.add_argument("--list", action="store_true", help="list the tasks and exit")
-    p.set_defaults(func=run)
+    p.set_defaults(func=command_io(run, outputs=("output",)))
 
 
 def run(args: argparse.Namespace) -> int:
