@@ -22,6 +22,7 @@ __all__ = [
     "RobotModelError",
     "SceneError",
     "SegmentationError",
+    "shorten",
 ]
 
 
@@ -79,3 +80,38 @@ class ConfigError(PbdError):
 
 class OutputExistsError(PbdError):
     """An output file exists already (pass ``--force`` / ``overwrite=True``) or would overwrite an input."""
+
+
+def shorten(value: object, limit: int = 80) -> str:
+    """``repr``-like text of ``value`` for an error message, cut to at most ``limit`` characters.
+
+    Strings are quoted (``repr``), other objects shown with ``str``; line breaks are escaped so the
+    message stays on one line. A longer text keeps its first ``limit - 1`` characters and ends with
+    ``'…'`` (a 20,000-digit CSV cell does not make a 20 KB error line).
+
+    Parameters
+    ----------
+    value:
+        The offending value, as the user gave it (an option's text, a file's field).
+    limit:
+        Largest length of the result, in characters (at least 2).
+
+    Returns
+    -------
+    str
+        One line of at most ``limit`` characters.
+    """
+    limit = max(int(limit), 2)
+    if isinstance(value, str):
+        text = repr(value)
+    elif isinstance(value, bytes | bytearray):
+        text = repr(bytes(value))
+    else:
+        try:
+            text = str(value)
+        except Exception:  # a user object whose __str__ fails still gets a message
+            text = object.__repr__(value)
+    text = text.replace("\r", "\\r").replace("\n", "\\n")
+    if len(text) <= limit:
+        return text
+    return text[: limit - 1] + "…"
