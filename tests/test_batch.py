@@ -25,9 +25,10 @@ def _runner_on_path(monkeypatch, tmp_path):
     markers = tmp_path / "markers"
     markers.mkdir()
     monkeypatch.setenv("PBD_TEST_MARKERS", str(markers))
+    monkeypatch.setenv("PBD_BATCH_RUNNERS", "echo=batch_runners:echo")  # a spec names registered runners only
 
 
-def _spec(tmp_path, n_logs=5, body='[sweep]\nrobot = ["a", "b"]\nk = [2]\n', runner="batch_runners:echo"):
+def _spec(tmp_path, n_logs=5, body='[sweep]\nrobot = ["a", "b"]\nk = [2]\n', runner="echo"):
     logs = tmp_path / "logs"
     logs.mkdir(exist_ok=True)
     for i in range(n_logs):
@@ -126,6 +127,42 @@ def test_killed_batch_resumes_with_every_item_done_once(tmp_path):
     rows = _read_csv(out / "summary.csv")
     assert sorted(r["item"] for r in rows) == sorted(it.item for it in spec.items)
     assert not list((out / "items").glob(".*"))
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:  # a zombie waiting to be reaped is not running
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return True
+
+
+def test_kill_9_of_the_coordinator_leaves_no_worker_alive_and_resumes(tmp_path):
+    """Issue 12: `kill -9` of `pbd batch` (the coordinator only, not its group) must not orphan its workers."""
+    path = _spec(tmp_path, n_logs=8, body='[sweep]\nrobot = ["a"]\n[sweep.controller]\nsleep = [0.5]\n')
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "pbd.cli", "batch", str(path), "--out", str(out), "--workers", "2", "--quiet"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(_calls(tmp_path)) < 3:
+        time.sleep(0.05)
+    workers = {int(line.split()[-1]) for line in _calls(tmp_path)}
+    assert len(workers) == 2  # both pool workers took items
+    os.kill(proc.pid, signal.SIGKILL)  # the coordinator alone
+    proc.wait()
+    t0 = time.time()
+    while time.time() - t0 < 10 and any(_alive(pid) for pid in workers):
+        time.sleep(0.05)
+    assert not [pid for pid in workers if _alive(pid)], "pool workers outlived the killed coordinator"
+    res = run_batch(path, out, workers=2, progress=False)
+    assert res.failed == 0 and res.skipped + res.ran == 8
+    assert all(read_status(out, it.item)["status"] == "done" for it in load_spec(path).items)
 
 
 def _comparable(path):

@@ -13,6 +13,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from pbd.batch.orphans import exit_with_parent
 from pbd.batch.spec import BatchItem
 from pbd.batch.store import ItemResult, run_item
 from pbd.errors import ConfigError
@@ -29,14 +30,18 @@ def _died(item: BatchItem, why: str) -> ItemResult:
 def run_local(items: Sequence[BatchItem], out_dir: str, runner: str, *, workers: int, on_result: OnResult) -> None:
     """Run items in a pool of ``workers`` processes (spawned, one thread each).
 
-    A worker that dies (killed, segfault) breaks the pool: the pool is rebuilt and the items it
-    was running are retried once; a second death records them as failed.
+    Workers exit when the coordinator dies (:func:`pbd.batch.orphans.exit_with_parent`), so a
+    ``kill -9`` of ``pbd batch`` leaves no process behind. A worker that dies (killed, segfault)
+    breaks the pool: the pool is rebuilt and the items it was running are retried once; a second
+    death records them as failed.
     """
     ctx = multiprocessing.get_context("spawn")
     pending = list(items)
     retried: set[str] = set()
     while pending:
-        pool = ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx)
+        pool = ProcessPoolExecutor(
+            max_workers=max(1, workers), mp_context=ctx, initializer=exit_with_parent, initargs=(os.getpid(),)
+        )
         futures: dict[Future[ItemResult], BatchItem] = {}
         broken: list[BatchItem] = []
         try:

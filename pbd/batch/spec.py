@@ -225,10 +225,10 @@ def spec_from_dict(raw: dict[str, Any], *, base: Path, where: str = "batch spec"
             targets = [full]
         for inp in targets:
             add(inp, params)
-    runner = raw.get("runner", "pbd.pipeline:run_pipeline")
-    if not isinstance(runner, str) or ":" not in runner:
-        raise ConfigError(f"{where}: runner must be 'module:function', got {runner!r}")
-    if runner == "pbd.pipeline:run_pipeline":
+    from pbd.batch.runners import DEFAULT_RUNNER, known_runners, runner_target
+
+    runner = runner_target(raw.get("runner", DEFAULT_RUNNER), f"{where}: key 'runner'")
+    if runner == known_runners()[DEFAULT_RUNNER]:
         for it in items:
             _check_pipeline_values(it.params, f"{where}: item {it.item}")
     return BatchSpec(path=None, inputs=inputs, items=items, seed=seed, runner=runner, raw=raw)
