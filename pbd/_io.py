@@ -18,6 +18,9 @@ import numpy as np
 
 from pbd.errors import ConfigError, ModelFormatError, OutputExistsError, PbdError
 
+MAX_JSON_BYTES = 256 * 2**20
+"""Largest JSON file :func:`read_json` reads [bytes]."""
+
 __all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_json", "check_output_path", "read_json", "to_jsonable"]
 
 
@@ -114,6 +117,14 @@ def read_json(path: str | os.PathLike[str], what: str, *, error: type[PbdError] 
     `pbd segment`".
     """
     p = Path(path)
+    if p.is_dir():
+        raise error(f"{p}: is a folder; expected {what}")
+    try:
+        size = p.stat().st_size
+    except OSError as exc:
+        raise error(f"{p}: cannot read {what} ({exc.strerror})") from None
+    if size > MAX_JSON_BYTES:
+        raise error(f"{p}: {size / 2**20:.0f} MiB is more than the {MAX_JSON_BYTES // 2**20} MiB a JSON file may have")
     try:
         text = p.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
@@ -124,6 +135,19 @@ def read_json(path: str | os.PathLike[str], what: str, *, error: type[PbdError] 
     except OSError as exc:
         raise error(f"{p}: cannot read {what} ({exc.strerror})") from None
     try:
-        return json.loads(text)
+        return json.loads(text, parse_constant=_no_constant)
     except json.JSONDecodeError as exc:
         raise error(f"{p}:{exc.lineno}: not valid JSON ({exc.msg}); expected {what}") from None
+    except RecursionError:
+        raise error(f"{p}: JSON nested too deeply to read; expected {what}") from None
+    except _NonStandardJSON as exc:
+        raise error(f"{p}: {exc} is not a JSON value (JSON has no NaN or Infinity); expected {what}") from None
+
+
+class _NonStandardJSON(ValueError):
+    pass
+
+
+def _no_constant(name: str) -> Any:
+    """Python's json reads NaN / Infinity / -Infinity; they are not JSON, and never a valid field value here."""
+    raise _NonStandardJSON(name)

@@ -26,8 +26,9 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pbd import _fields
 from pbd._io import atomic_write_json, read_json, to_jsonable
-from pbd.errors import ModelFormatError
+from pbd.errors import ModelFormatError, shorten
 from pbd.sensing.layout import SensorLayout
 
 __all__ = ["PRIMITIVES_SCHEMA", "Primitive", "PrimitiveKind", "PrimitiveSequence", "Segment", "segments_from_labels"]
@@ -35,6 +36,40 @@ __all__ = ["PRIMITIVES_SCHEMA", "Primitive", "PrimitiveKind", "PrimitiveSequence
 PRIMITIVES_SCHEMA = "pbd.primitives/1"
 PrimitiveKind = Literal["noncontact", "contact", "tactile"]
 _KINDS = ("noncontact", "contact", "tactile")
+_METHODS = ("cfi", "raw", "tactile", "")
+_PRIMITIVE_KEYS = {
+    "id",
+    "kind",
+    "n_frames",
+    "label",
+    "cfi_mean",
+    "cfi_std",
+    "U_f",
+    "U_t",
+    "force_moment",
+    "torque_moment",
+    "mean_forces",
+    "region_levels",
+    "region_means",
+    "extra",
+}
+_PRIMITIVE_ARRAYS = (
+    ("cfi_mean", (6,)),
+    ("cfi_std", (6,)),
+    ("U_f", (3, 3)),
+    ("U_t", (3, 3)),
+    ("force_moment", (3, 3)),
+    ("torque_moment", (3, 3)),
+    ("mean_forces", (None,)),
+)
+_SEQUENCE_KEYS = {"schema", "source", "method", "params", "rate", "layout", "primitives", "segments", "targets"}
+
+
+def _check_embedded_targets(targets: Any, where: str) -> None:
+    """The ``targets`` of a sequence: a whole ``pbd.targets/1`` document, checked as ForceTargets.load does."""
+    from pbd.targets import ForceTargets
+
+    ForceTargets.from_dict(targets, where=f"{where}: targets")
 
 
 def _arr(value: Any, shape: tuple[int, ...] | None, what: str) -> NDArray[np.float64] | None:
@@ -108,25 +143,54 @@ class Primitive:
 
     @classmethod
     def from_dict(cls, d: Any, where: str = "primitive") -> Primitive:
+        """Build from its JSON object, checking every field (``where`` names the file and the entry)."""
         if not isinstance(d, dict) or "id" not in d or "kind" not in d:
-            raise ModelFormatError(f"{where}: a primitive is an object with at least 'id' and 'kind'")
+            raise ModelFormatError(f"{where}: a primitive is an object with at least 'id' and 'kind', got {shorten(d)}")
+        unknown = sorted(set(d) - _PRIMITIVE_KEYS)
+        if unknown:
+            raise ModelFormatError(
+                f"{where}: unknown key(s) {shorten(unknown)}; valid keys are {sorted(_PRIMITIVE_KEYS)}"
+            )
+        pid = _fields.integer(d["id"], where, "id")
         if d["kind"] not in _KINDS:
-            raise ModelFormatError(f"{where}: kind {d['kind']!r} is not one of {list(_KINDS)}")
+            raise ModelFormatError(f"{where}: kind {shorten(d['kind'])} is not one of {list(_KINDS)}")
+        arrays = {key: _fields.array(d.get(key), where, key, shape, optional=True) for key, shape in _PRIMITIVE_ARRAYS}
+        if arrays["cfi_std"] is not None and np.any(arrays["cfi_std"] < 0):
+            raise ModelFormatError(f"{where}: cfi_std: expected standard deviations >= 0, got {shorten(d['cfi_std'])}")
+        for key in ("force_moment", "torque_moment"):  # second moments sum_i f_i f_i^T: symmetric, PSD
+            m = arrays[key]
+            if m is not None:
+                scale = max(1.0, float(np.abs(m).max()))
+                if np.abs(m - m.T).max() > 1e-6 * scale or np.linalg.eigvalsh(0.5 * (m + m.T)).min() < -1e-6 * scale:
+                    raise ModelFormatError(
+                        f"{where}: {key}: expected a symmetric positive semi-definite 3 x 3 matrix "
+                        f"(a second moment sum f f^T), got {shorten(d[key])}"
+                    )
+        if d["kind"] == "contact":
+            missing = [k for k in ("cfi_mean", "force_moment", "torque_moment") if arrays[k] is None]
+            if missing:
+                raise ModelFormatError(f"{where}: a contact primitive needs {', '.join(missing)} (got null or nothing)")
+        levels = _fields.mapping(d.get("region_levels"), where, "region_levels", optional=True)
+        for region, level in levels.items():
+            _fields.text(level, where, f"region_levels.{region}")
+        means = _fields.mapping(d.get("region_means"), where, "region_means", optional=True)
+        for region, value in means.items():
+            _fields.number(value, where, f"region_means.{region}")
         return cls(
-            id=int(d["id"]),
+            id=int(pid or 0),
             kind=d["kind"],
-            n_frames=int(d.get("n_frames", 0)),
-            label=d.get("label"),
-            cfi_mean=_arr(d.get("cfi_mean"), (6,), f"{where}.cfi_mean"),
-            cfi_std=_arr(d.get("cfi_std"), (6,), f"{where}.cfi_std"),
-            U_f=_arr(d.get("U_f"), (3, 3), f"{where}.U_f"),
-            U_t=_arr(d.get("U_t"), (3, 3), f"{where}.U_t"),
-            force_moment=_arr(d.get("force_moment"), (3, 3), f"{where}.force_moment"),
-            torque_moment=_arr(d.get("torque_moment"), (3, 3), f"{where}.torque_moment"),
-            mean_forces=_arr(d.get("mean_forces"), None, f"{where}.mean_forces"),
-            region_levels=d.get("region_levels"),
-            region_means=d.get("region_means"),
-            extra=dict(d.get("extra") or {}),
+            n_frames=int(_fields.integer(d.get("n_frames", 0), where, "n_frames") or 0),
+            label=_fields.text(d.get("label"), where, "label", optional=True, empty=True),
+            cfi_mean=arrays["cfi_mean"],
+            cfi_std=arrays["cfi_std"],
+            U_f=arrays["U_f"],
+            U_t=arrays["U_t"],
+            force_moment=arrays["force_moment"],
+            torque_moment=arrays["torque_moment"],
+            mean_forces=arrays["mean_forces"],
+            region_levels=None if d.get("region_levels") is None else dict(levels),
+            region_means=None if d.get("region_means") is None else {k: float(v) for k, v in means.items()},
+            extra=dict(_fields.mapping(d.get("extra"), where, "extra", optional=True)),
         )
 
 
@@ -261,28 +325,57 @@ class PrimitiveSequence:
 
     @classmethod
     def from_dict(cls, d: Any, where: str = "primitive sequence") -> PrimitiveSequence:
+        """Build from a ``pbd.primitives/1`` JSON object, checking every field (``where`` names the file)."""
         if not isinstance(d, dict):
-            raise ModelFormatError(f"{where}: expected a JSON object with schema {PRIMITIVES_SCHEMA!r}")
+            raise ModelFormatError(
+                f"{where}: expected a JSON object with schema {PRIMITIVES_SCHEMA!r}, got {shorten(d)}"
+            )
         if d.get("schema") != PRIMITIVES_SCHEMA:
-            raise ModelFormatError(f"{where}: schema {d.get('schema')!r} is not {PRIMITIVES_SCHEMA!r}")
+            raise ModelFormatError(f"{where}: schema {shorten(d.get('schema'))} is not {PRIMITIVES_SCHEMA!r}")
+        unknown = sorted(set(d) - _SEQUENCE_KEYS)
+        if unknown:
+            raise ModelFormatError(
+                f"{where}: unknown key(s) {shorten(unknown)}; valid keys are {sorted(_SEQUENCE_KEYS)}"
+            )
         for key in ("primitives", "segments"):
-            if not isinstance(d.get(key), list):
+            if key not in d:
                 raise ModelFormatError(f"{where}: missing list {key!r}")
+            _fields.sequence(d[key], where, key, nonempty=True)
         prims = [Primitive.from_dict(p, f"{where}: primitives[{i}]") for i, p in enumerate(d["primitives"])]
         segs = []
         for i, s in enumerate(d["segments"]):
-            try:
-                segs.append(Segment(int(s["primitive"]), float(s["start"]), float(s["end"])))
-            except (KeyError, TypeError, ValueError):
-                raise ModelFormatError(f"{where}: segments[{i}] must be {{primitive, start, end}}, got {s!r}") from None
+            here = f"segments[{i}]"
+            if not isinstance(s, dict) or set(s) != {"primitive", "start", "end"}:
+                raise ModelFormatError(f"{where}: {here} must be {{primitive, start, end}}, got {shorten(s)}")
+            segs.append(
+                Segment(
+                    int(_fields.integer(s["primitive"], where, f"{here}.primitive") or 0),
+                    float(_fields.number(s["start"], where, f"{here}.start") or 0.0),
+                    float(_fields.number(s["end"], where, f"{here}.end") or 0.0),
+                )
+            )
         layout = None if d.get("layout") is None else SensorLayout.from_dict(d["layout"], where=f"{where}: layout")
-        rate = d.get("rate")
+        if layout is not None:
+            for i, p in enumerate(prims):
+                if p.mean_forces is not None and p.mean_forces.shape != (layout.n_sensors,):
+                    raise ModelFormatError(
+                        f"{where}: primitives[{i}].mean_forces: expected {layout.n_sensors} numbers (one per sensor "
+                        f"of layout {shorten(layout.name)}), got {p.mean_forces.size}"
+                    )
+        method = d.get("method", "")
+        if method not in _METHODS:
+            raise ModelFormatError(f"{where}: method {shorten(method)} is not one of {list(_METHODS)}")
+        rate = _fields.number(d.get("rate"), where, "rate", optional=True, positive=True)
+        targets = d.get("targets")
+        if targets is not None:
+            _check_embedded_targets(targets, where)
         seq = cls.__new__(cls)
         seq.primitives, seq.segments = prims, segs
-        seq.source, seq.method = str(d.get("source", "")), str(d.get("method", ""))
-        seq.params = dict(d.get("params") or {})
+        seq.source = _fields.text(d.get("source", ""), where, "source", optional=True, empty=True) or ""
+        seq.method = str(method or "")
+        seq.params = dict(_fields.mapping(d.get("params"), where, "params", optional=True))
         seq.rate = float("nan") if rate is None else float(rate)
-        seq.layout, seq.targets = layout, d.get("targets")
+        seq.layout, seq.targets = layout, targets
         seq.check(where)
         return seq
 

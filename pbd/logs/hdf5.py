@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbd._io import atomic_path, to_jsonable
-from pbd.errors import LayoutError, LogFormatError
+from pbd.errors import LayoutError, LogFormatError, shorten
 from pbd.logs.demo_log import DemoLog
 from pbd.sensing.layout import SensorLayout
 
@@ -163,30 +163,111 @@ def save(
     return out
 
 
+MAX_ELEMENTS = 2**28
+"""Largest dataset :func:`load` reads, in elements (2**28 float64 = 2 GiB); a file declaring more is refused
+before anything is allocated (``PBD_MAX_ELEMENTS`` overrides it)."""
+
+MAX_JSON_BYTES = 64 * 2**20
+"""Largest ``/layout`` or ``/meta`` document [bytes]."""
+
+_NUMERIC = "fiub"
+
+
+def _max_elements() -> int:
+    try:
+        return int(os.environ.get("PBD_MAX_ELEMENTS", MAX_ELEMENTS))
+    except ValueError:
+        return MAX_ELEMENTS
+
+
+def _dataset(
+    group: h5py.Group,
+    name: str,
+    where: str,
+    *,
+    kinds: str = _NUMERIC,
+    ndim: tuple[int, ...] | None = None,
+    limit: int | None = None,
+) -> NDArray[Any]:
+    """Read ``group[name]`` after checking, without reading data, what it is.
+
+    A link to another file, a dangling soft link, a group, a dtype of another kind (strings,
+    compound records where numbers are expected), another rank or more than ``limit`` elements
+    is refused; a chunk that cannot be decoded (corrupt or truncated file) too.
+    """
+    path = f"{group.name.rstrip('/')}/{name}"
+    link = group.get(name, getlink=True)
+    if isinstance(link, h5py.ExternalLink):
+        raise LogFormatError(
+            f"{where}: {path} is a link to another file ({shorten(link.filename)}:{shorten(link.path)}); "
+            "a pbd.demo/1 log holds its own data (external links are not followed)"
+        )
+    try:
+        obj = group.get(name)
+    except (KeyError, OSError, RuntimeError, ValueError) as exc:
+        raise LogFormatError(f"{where}: {path} cannot be opened ({shorten(str(exc), 120)})") from None
+    if obj is None:
+        target = (
+            f" (a soft link to {shorten(link.path)}, which does not exist)" if isinstance(link, h5py.SoftLink) else ""
+        )
+        raise LogFormatError(f"{where}: {path} is missing{target}")
+    if not isinstance(obj, h5py.Dataset):
+        raise LogFormatError(f"{where}: {path} is a {type(obj).__name__.lower()}, expected a dataset")
+    dt = obj.dtype
+    if dt.kind not in kinds or dt.fields is not None or dt.subdtype is not None:
+        want = {"fiub": "numbers", "SOU": "strings", "fiubSOU": "numbers or strings"}.get(kinds, kinds)
+        raise LogFormatError(f"{where}: {path} has dtype {shorten(str(dt))}, expected {want}")
+    if obj.shape is None:
+        raise LogFormatError(f"{where}: {path} is an empty (null-space) dataset, expected data")
+    if ndim is not None and len(obj.shape) not in ndim:
+        dims = " or ".join(f"{d}-D" for d in ndim)
+        raise LogFormatError(f"{where}: {path} has shape {obj.shape}, expected a {dims} array")
+    n = int(np.prod(obj.shape, dtype=object))
+    cap = _max_elements() if limit is None else limit
+    if n > cap:
+        raise LogFormatError(
+            f"{where}: {path} declares shape {obj.shape} ({n:.3g} elements); the limit is {cap:.3g} elements "
+            "(PBD_MAX_ELEMENTS); split the recording"
+        )
+    try:
+        return np.asarray(obj[()])
+    except (OSError, ValueError, RuntimeError, KeyError, TypeError) as exc:
+        raise LogFormatError(
+            f"{where}: {path} cannot be read, the file is corrupted or truncated ({shorten(str(exc), 120)})"
+        ) from None
+
+
 def _read_json(f: h5py.File, name: str, where: str) -> Any:
-    value = f[name][()]
+    value = _dataset(f, name, where, kinds="uiSO", ndim=(0, 1), limit=MAX_JSON_BYTES)
+    if value.ndim == 0:
+        value = value[()]
     try:
         if isinstance(value, bytes | str):  # also accept a JSON string dataset written by hand
             text = value.decode("utf-8") if isinstance(value, bytes) else value
         else:
-            text = np.asarray(value).astype(np.uint8).tobytes().decode("utf-8")
+            arr = np.asarray(value)
+            if arr.dtype.kind not in "ui" or (arr.size and (arr.min() < 0 or arr.max() > 255)):
+                raise ValueError(f"values of dtype {arr.dtype} are not bytes")
+            text = arr.astype(np.uint8).tobytes().decode("utf-8")
         return json.loads(text)
+    except RecursionError:
+        raise LogFormatError(f"{where}: dataset '/{name}' holds JSON nested too deeply to read") from None
     except (UnicodeDecodeError, json.JSONDecodeError, ValueError, TypeError) as exc:
-        detail = str(exc)
-        detail = detail if len(detail) <= 120 else detail[:117] + "..."
         raise LogFormatError(
-            f"{where}: dataset '/{name}' is not valid UTF-8 JSON ({detail}); "
+            f"{where}: dataset '/{name}' is not valid UTF-8 JSON ({shorten(str(exc), 120)}); "
             "expected the UTF-8 bytes of a JSON document as a uint8 array (docs/formats.md)"
         ) from None
 
 
-def _decode_strings(values: NDArray[Any]) -> NDArray[np.str_]:
-    if values.dtype.kind == "S":
-        return np.char.decode(values, "utf-8")
-    if values.dtype.kind == "O":
-        return np.array([v.decode("utf-8") if isinstance(v, bytes) else str(v) for v in values.ravel()]).reshape(
-            values.shape
-        )
+def _decode_strings(values: NDArray[Any], where: str = "", path: str = "") -> NDArray[np.str_]:
+    try:
+        if values.dtype.kind == "S":
+            return np.char.decode(values, "utf-8")
+        if values.dtype.kind == "O":
+            flat = [v.decode("utf-8") if isinstance(v, bytes) else str(v) for v in values.ravel()]
+            return np.array(flat, dtype=str).reshape(values.shape)
+    except UnicodeDecodeError as exc:
+        raise LogFormatError(f"{where}: {path} holds strings that are not UTF-8 ({shorten(str(exc), 100)})") from None
     return values.astype(str)
 
 
@@ -212,45 +293,65 @@ def load(path: str | os.PathLike[str]) -> DemoLog:
         raise LogFormatError(f"{where}: is a directory, expected a .h5 demo log")
     try:
         f = h5py.File(p, "r")
-    except OSError:
+    except (OSError, ValueError, RuntimeError):
         raise LogFormatError(
             f"{where}: not an HDF5 file; expected a {DEMO_SCHEMA} log (import CSV or Tekscan exports with `pbd import`)"
         ) from None
     with f:
-        schema = f.attrs.get("schema")
-        if isinstance(schema, bytes):
-            schema = schema.decode("utf-8", "replace")
-        if schema is None:
-            raise LogFormatError(f"{where}: HDF5 file has no 'schema' attribute; expected schema {DEMO_SCHEMA!r}")
-        if schema != DEMO_SCHEMA:
-            raise LogFormatError(f"{where}: schema {schema!r} is not supported; expected {DEMO_SCHEMA!r}")
-        missing = [n for n in _REQUIRED if n not in f or not isinstance(f[n], h5py.Dataset)]
-        if missing:
-            raise LogFormatError(
-                f"{where}: missing dataset(s) {', '.join('/' + m for m in missing)} "
-                f"(a {DEMO_SCHEMA} file has /time, /readings, /layout, /meta)"
-            )
         try:
-            layout = SensorLayout.from_dict(_read_json(f, "layout", where), where=f"{where}: /layout")
-        except LayoutError as exc:
-            raise LogFormatError(str(exc)) from None
-        meta = _read_json(f, "meta", where)
-        if not isinstance(meta, dict):
-            raise LogFormatError(f"{where}: /meta must be a JSON object, got {type(meta).__name__}")
-        time = np.asarray(f["time"][()], dtype=np.float64)
-        readings = np.asarray(f["readings"][()], dtype=np.float64)
-        labels = _decode_strings(np.asarray(f["labels"][()])) if "labels" in f else None
-        channels: dict[str, NDArray[Any]] = {}
-        ctime: dict[str, NDArray[np.float64]] = {}
-        if "channels" in f:
-            for name, g in f["channels"].items():
-                if not isinstance(g, h5py.Group) or "data" not in g:
-                    raise LogFormatError(f"{where}: /channels/{name} must be a group with a 'data' dataset")
-                values = np.asarray(g["data"][()])
-                channels[name] = _decode_strings(values) if values.dtype.kind in "SO" else values
-                if "time" in g:
-                    ctime[name] = np.asarray(g["time"][()], dtype=np.float64)
+            time, readings, layout, meta, labels, channels, ctime = _read_all(f, where)
+        except LogFormatError:
+            raise
+        except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:  # h5py on a damaged file
+            raise LogFormatError(
+                f"{where}: cannot read the log, the file is corrupted or truncated ({shorten(str(exc), 120)})"
+            ) from None
     log = DemoLog(
         time=time, readings=readings, layout=layout, labels=labels, meta=meta, channels=channels, channel_time=ctime
     )
     return log.validate(where=where)
+
+
+def _read_all(f: h5py.File, where: str) -> tuple[Any, ...]:
+    """The datasets of an open ``pbd.demo/1`` file, each checked before it is read."""
+    schema = f.attrs.get("schema")
+    if isinstance(schema, bytes):
+        schema = schema.decode("utf-8", "replace")
+    if schema is None:
+        raise LogFormatError(f"{where}: HDF5 file has no 'schema' attribute; expected schema {DEMO_SCHEMA!r}")
+    if not isinstance(schema, str) or schema != DEMO_SCHEMA:
+        raise LogFormatError(f"{where}: schema {shorten(schema)} is not supported; expected {DEMO_SCHEMA!r}")
+    missing = [n for n in _REQUIRED if n not in f.keys()]
+    if missing:
+        raise LogFormatError(
+            f"{where}: missing dataset(s) {', '.join('/' + m for m in missing)} "
+            f"(a {DEMO_SCHEMA} file has /time, /readings, /layout, /meta)"
+        )
+    try:
+        layout = SensorLayout.from_dict(_read_json(f, "layout", where), where=f"{where}: /layout")
+    except LayoutError as exc:
+        raise LogFormatError(str(exc)) from None
+    meta = _read_json(f, "meta", where)
+    if not isinstance(meta, dict):
+        raise LogFormatError(f"{where}: /meta must be a JSON object, got {type(meta).__name__}")
+    time = np.asarray(_dataset(f, "time", where, ndim=(1,)), dtype=np.float64)
+    readings = np.asarray(_dataset(f, "readings", where, ndim=(2,)), dtype=np.float64)
+    labels = None
+    if "labels" in f.keys():
+        labels = _decode_strings(_dataset(f, "labels", where, kinds="SOU", ndim=(1,)), where, "/labels")
+    channels: dict[str, NDArray[Any]] = {}
+    ctime: dict[str, NDArray[np.float64]] = {}
+    if "channels" in f.keys():
+        group = f.get("channels")
+        if not isinstance(group, h5py.Group):
+            raise LogFormatError(f"{where}: /channels must be a group of channel groups")
+        for name in group.keys():
+            link = group.get(name, getlink=True)
+            g = None if isinstance(link, h5py.ExternalLink) else group.get(name)
+            if not isinstance(g, h5py.Group) or "data" not in g.keys():
+                raise LogFormatError(f"{where}: /channels/{shorten(name)} must be a group with a 'data' dataset")
+            values = _dataset(g, "data", where, kinds="fiubSOU")
+            channels[name] = _decode_strings(values, where, g.name + "/data") if values.dtype.kind in "SOU" else values
+            if "time" in g.keys():
+                ctime[name] = np.asarray(_dataset(g, "time", where, ndim=(1,)), dtype=np.float64)
+    return time, readings, layout, meta, labels, channels, ctime

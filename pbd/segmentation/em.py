@@ -37,8 +37,9 @@ from scipy.special import logsumexp
 from sklearn.base import BaseEstimator, ClusterMixin
 from sklearn.mixture import GaussianMixture
 
+from pbd import _fields
 from pbd._io import atomic_write_json, read_json
-from pbd.errors import ModelFormatError, SegmentationError
+from pbd.errors import ModelFormatError, SegmentationError, shorten
 from pbd.features._threads import single_blas_thread
 from pbd.features.cfi import log_cfi
 from pbd.features.temporal import log_magnitude_rate
@@ -491,9 +492,34 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
     def from_dict(cls, d: Any, where: str = "model") -> EMSegmenter:
         if not isinstance(d, dict) or d.get("schema") != EM_SCHEMA:
             got = d.get("schema") if isinstance(d, dict) else type(d).__name__
-            raise ModelFormatError(f"{where}: schema {got!r} is not {EM_SCHEMA!r}")
+            raise ModelFormatError(f"{where}: schema {shorten(got)} is not {EM_SCHEMA!r}")
+        unknown_keys = sorted(set(d) - _MODEL_KEYS)
+        if unknown_keys:
+            raise ModelFormatError(
+                f"{where}: unknown key(s) {shorten(unknown_keys)}; valid keys are {sorted(_MODEL_KEYS)}"
+            )
+        _fields.mapping(d.get("params"), where, "params")
+        _fields.mapping(d.get("gmm"), where, "gmm")
+        _fields.mapping(d.get("scaler"), where, "scaler")
+        _fields.integer(d.get("n_primitives"), where, "n_primitives", minimum=1, maximum=1000)
+        _fields.integer(d.get("n_features"), where, "n_features", minimum=1, maximum=10**6)
+        _fields.number(d.get("rate"), where, "rate", positive=True)
+        _fields.integer(d.get("noncontact_id"), where, "noncontact_id", optional=True)
+        lay = _fields.mapping(d.get("layout"), where, "layout", optional=True)
+        _fields.text(lay.get("name"), where, "layout.name", optional=True)
+        _fields.number(lay.get("radius"), where, "layout.radius", optional=True, positive=True)
+        names = lay.get("sensor_names")
+        if names is not None and not (isinstance(names, list) and all(isinstance(n, str) for n in names)):
+            raise ModelFormatError(
+                f"{where}: layout.sensor_names: expected a list of names or null, got {shorten(names)}"
+            )
         try:
             params = dict(d["params"])
+            if "features" in d and d["features"] != params.get("features", d["features"]):
+                raise ModelFormatError(
+                    f"{where}: features {shorten(d['features'])} differs from params.features "
+                    f"{shorten(params.get('features'))}"
+                )
             params.setdefault("temporal", "none")  # models saved before the temporal option had none
             valid = set(cls().get_params())
             unknown = set(params) - valid
@@ -514,17 +540,22 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
             m.scaler_scale_ = np.asarray(d["scaler"]["scale"], dtype=np.float64)
             m.transmat_ = np.asarray(d["transmat"], dtype=np.float64)
             m.rate_ = float(d["rate"])
+            if not isinstance(d.get("contact_magnitude"), list):
+                raise ModelFormatError(
+                    f"{where}: contact_magnitude: expected a list, got {shorten(d.get('contact_magnitude'))}"
+                )
             m.n_primitives_, m.n_features_in_ = K, dim
             m.noncontact_id_ = None if d.get("noncontact_id") is None else int(d["noncontact_id"])
             m.contact_magnitude_ = np.array([np.inf if v is None else float(v) for v in d["contact_magnitude"]])
-            lay = d.get("layout") or {}
             m.layout_name_ = lay.get("name")
             m.radius_ = None if lay.get("radius") is None else float(lay["radius"])  # type: ignore[assignment]
             m.sensor_names_ = lay.get("sensor_names")
             m.scores_ = list(d.get("scores") or [])
             m.converged_ = bool(d.get("converged", True))
         except (KeyError, TypeError, ValueError) as exc:
-            raise ModelFormatError(f"{where}: malformed {EM_SCHEMA} model ({type(exc).__name__}: {exc})") from None
+            raise ModelFormatError(
+                f"{where}: malformed {EM_SCHEMA} model ({type(exc).__name__}: {shorten(str(exc), 160)})"
+            ) from None
         dm = dim + m._n_temporal(dim)  # model dimensions: the features, then the temporal columns
         cov_shape = (K, dm, dm) if m.covariance_type_ == "full" else (K, dm)
         for name, arr, shape in (
@@ -537,6 +568,7 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         ):
             if arr.shape != shape or not np.all(np.isfinite(arr)):
                 raise ModelFormatError(f"{where}: {name} must be finite with shape {shape}, got {arr.shape}")
+        _check_fitted(m, where)
         return m
 
     @classmethod
@@ -544,3 +576,58 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         p = Path(path)
         d = read_json(p, f"an EM segmenter model ({EM_SCHEMA}) written by `pbd segment --save-model`")
         return cls.from_dict(d, where=str(p))
+
+
+_MODEL_KEYS = {
+    "schema",
+    "params",
+    "features",
+    "n_primitives",
+    "n_features",
+    "rate",
+    "scaler",
+    "gmm",
+    "transmat",
+    "noncontact_id",
+    "contact_magnitude",
+    "layout",
+    "scores",
+    "converged",
+}
+
+
+def _check_fitted(m: EMSegmenter, where: str) -> None:
+    """The numbers of a loaded model make a valid mixture and chain (the message names the field)."""
+    K = m.n_primitives_
+    w = m.weights_
+    if K < 1 or np.any(w < 0) or abs(float(w.sum()) - 1.0) > 1e-6:
+        raise ModelFormatError(
+            f"{where}: gmm.weights must be {K} non-negative numbers summing to 1, got {shorten(w.tolist())}"
+        )
+    if np.any(m.scaler_scale_ <= 0):
+        raise ModelFormatError(f"{where}: scaler.scale must be positive, got {shorten(m.scaler_scale_.tolist())}")
+    A = m.transmat_
+    if np.any(A < 0) or np.any(np.abs(A.sum(axis=1) - 1.0) > 1e-6):
+        raise ModelFormatError(
+            f"{where}: transmat must be a {K} x {K} stochastic matrix (rows of non-negative numbers summing to 1)"
+        )
+    if not np.isfinite(m.rate_) or m.rate_ <= 0:
+        raise ModelFormatError(f"{where}: rate must be a positive number of Hz, got {m.rate_}")
+    if m.noncontact_id_ is not None and not 0 <= m.noncontact_id_ < K:
+        raise ModelFormatError(f"{where}: noncontact_id {m.noncontact_id_} is not a primitive id (0..{K - 1})")
+    for k in range(K):
+        cov = m.covariances_[k]
+        if m.covariance_type_ == "diag":
+            ok = bool(np.all(cov > 0))
+        else:
+            ok = bool(np.allclose(cov, cov.T, rtol=1e-6, atol=1e-12))
+            if ok:
+                try:
+                    np.linalg.cholesky(cov)
+                except np.linalg.LinAlgError:
+                    ok = False
+        if not ok:
+            raise ModelFormatError(
+                f"{where}: gmm.covariances[{k}] is not a symmetric positive-definite "
+                f"{'diagonal' if m.covariance_type_ == 'diag' else 'matrix'}; a Gaussian needs one"
+            )

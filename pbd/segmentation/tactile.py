@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.base import BaseEstimator, ClassifierMixin
 
 from pbd._io import atomic_write_json, read_json
-from pbd.errors import LayoutError, ModelFormatError, SegmentationError
+from pbd.errors import LayoutError, ModelFormatError, SegmentationError, shorten
 from pbd.features.tactile import (
     LEVEL_NAMES,
     _check_thresholds,
@@ -450,7 +450,13 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
         if not isinstance(d, dict):
             raise ModelFormatError(f"{where}: expected a JSON object with schema {TACTILE_SCHEMA!r}")
         if d.get("schema") != TACTILE_SCHEMA:
-            raise ModelFormatError(f"{where}: schema {d.get('schema')!r} is not {TACTILE_SCHEMA!r}")
+            raise ModelFormatError(f"{where}: schema {shorten(d.get('schema'))} is not {TACTILE_SCHEMA!r}")
+        valid_keys = {"schema", "params", "classes", "regions", "levels", "level_counts", "training", "noncontact"}
+        unknown_keys = sorted(set(d) - valid_keys)
+        if unknown_keys:
+            raise ModelFormatError(
+                f"{where}: unknown key(s) {shorten(unknown_keys)}; valid keys are {sorted(valid_keys)}"
+            )
         for key in ("params", "classes", "regions", "level_counts"):
             if key not in d:
                 raise ModelFormatError(f"{where}: missing key {key!r}")

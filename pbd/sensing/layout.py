@@ -26,8 +26,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pbd import _fields
 from pbd._io import atomic_write_json, read_json
-from pbd.errors import LayoutError
+from pbd.errors import LayoutError, shorten
 
 __all__ = ["LAYOUT_SCHEMA", "Calibration", "SensorLayout"]
 
@@ -63,10 +64,27 @@ def _vec3(value: Any, what: str) -> NDArray[np.float64]:
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise LayoutError(f"{what}: expected 3 numbers [x, y, z], got {value!r}") from exc
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise LayoutError(f"{what}: expected 3 finite numbers [x, y, z], got {value!r}")
+        raise LayoutError(f"{what}: expected 3 numbers [x, y, z], got {shorten(value)}") from exc
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or not all(_fields._is_number(v) for v in np.ravel(value)):
+        raise LayoutError(f"{what}: expected 3 finite numbers [x, y, z], got {shorten(value)}")
     return arr
+
+
+_POSITIVE_OBJECT_KEYS = ("circumradius", "apothem", "height", "mass", "pad_diameter", "radius", "diameter")
+
+
+def _check_object(obj: Any, where: str) -> None:
+    """``object``: null, or an object with a string ``kind``; its sizes and mass positive, its numbers finite."""
+    if obj is None:
+        return
+    if not isinstance(obj, dict):
+        return  # reported by from_dict with the expected form
+    _fields.text(obj.get("kind"), where, "object.kind", error=LayoutError)
+    for key, value in obj.items():
+        if key in _POSITIVE_OBJECT_KEYS:
+            _fields.number(value, where, f"object.{key}", error=LayoutError, positive=True)
+        elif isinstance(value, float) and not np.isfinite(value):
+            _fields.number(value, where, f"object.{key}", error=LayoutError)
 
 
 @dataclass(frozen=True, eq=False)
@@ -245,10 +263,12 @@ class SensorLayout:
     def from_dict(cls, d: Any, *, where: str = "layout") -> SensorLayout:
         """Build from a ``pbd.layout/1`` JSON object; ``where`` names the source in errors."""
         if not isinstance(d, dict):
-            raise LayoutError(f"{where}: a layout is a JSON object with keys name, reading_units, sensors")
+            raise LayoutError(
+                f"{where}: a layout is a JSON object with keys name, reading_units, sensors, got {shorten(d)}"
+            )
         schema = d.get("schema", LAYOUT_SCHEMA)
         if schema != LAYOUT_SCHEMA:
-            raise LayoutError(f"{where}: schema {schema!r} is not supported; expected {LAYOUT_SCHEMA!r}")
+            raise LayoutError(f"{where}: schema {shorten(schema)} is not supported; expected {LAYOUT_SCHEMA!r}")
         unknown = set(d) - _KNOWN_KEYS
         if unknown:
             raise LayoutError(f"{where}: unknown keys {sorted(unknown)}; valid keys are {sorted(_KNOWN_KEYS)}")
@@ -269,11 +289,14 @@ class SensorLayout:
             for key in ("name", "position", "normal"):
                 if key not in s:
                     raise LayoutError(f"{here}: missing key {key!r}")
-            names.append(str(s["name"]))
-            here = f"{where}: sensor {s['name']!r}"
+            name = _fields.text(s["name"], where, f"sensors[{i}].name", error=LayoutError)
+            names.append(name)
+            here = f"{where}: sensor {shorten(name)}"
             positions.append(_vec3(s["position"], f"{here} position"))
             normals.append(_vec3(s["normal"], f"{here} normal"))
-            regions.append(s.get("region"))
+            regions.append(
+                _fields.text(s.get("region"), where, f"sensors[{i}].region", error=LayoutError, optional=True)
+            )
         cal = d.get("calibration")
         calibration = None
         if cal is not None:
@@ -299,21 +322,20 @@ class SensorLayout:
         if d.get("object") is not None and not isinstance(d["object"], dict):
             raise LayoutError(
                 f"{where}: object must be a JSON object describing the instrumented object "
-                f'(e.g. {{"kind": "hexagonal_prism", ...}}) or null, got {d["object"]!r}'
+                f'(e.g. {{"kind": "hexagonal_prism", ...}}) or null, got {shorten(d["object"])}'
             )
-        sat = d.get("saturation")
-        try:
-            sat = None if sat is None else float(sat)
-        except (TypeError, ValueError):
-            raise LayoutError(f"{where}: saturation must be a number, got {sat!r}") from None
+        _check_object(d.get("object"), where)
+        sat = _fields.number(d.get("saturation"), where, "saturation", error=LayoutError, optional=True, positive=True)
+        layout_name = _fields.text(d["name"], where, "name", error=LayoutError)
+        units = _fields.text(d.get("reading_units", "N"), where, "reading_units", error=LayoutError)
         try:  # the checks of __post_init__ (duplicate names, unit normals) say which file they concern
             return cls(
-                name=str(d["name"]),
+                name=str(layout_name),
                 names=tuple(names),
                 positions=np.array(positions),
                 normals=np.array(normals),
                 regions=tuple(regions),
-                reading_units=str(d.get("reading_units", "N")),
+                reading_units=str(units),
                 saturation=sat,
                 torque_origin=_vec3(d.get("torque_origin", [0.0, 0.0, 0.0]), f"{where}: torque_origin"),
                 calibration=calibration,

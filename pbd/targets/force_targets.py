@@ -29,8 +29,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pbd import _fields
 from pbd._io import atomic_write_json, read_json, to_jsonable
-from pbd.errors import ModelFormatError
+from pbd.errors import ModelFormatError, shorten
 from pbd.primitives import PrimitiveSequence
 
 __all__ = ["TARGETS_SCHEMA", "ForceTargets", "PrimitiveTargets", "weight_wrench"]
@@ -50,15 +51,15 @@ def weight_wrench(mass: float, rotation: ArrayLike, gravity: float = 9.81) -> ND
     return out
 
 
+MAX_FORCE = 1e4
+"""Largest fingertip force a targets file may hold [N] (a robot hand's are a few tens of newtons)."""
+
+
 def _array(d: dict[str, Any], key: str, shape: tuple[int, ...], where: str) -> NDArray[np.float64]:
     if key not in d:
         raise ModelFormatError(f"{where}: missing key {key!r}")
-    try:
-        arr = np.asarray(d[key], dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ModelFormatError(f"{where}.{key}: expected numbers, got {d[key]!r}") from None
-    if arr.shape != shape or not np.all(np.isfinite(arr)):
-        raise ModelFormatError(f"{where}.{key}: expected finite numbers of shape {shape}, got shape {arr.shape}")
+    arr = _fields.array(d[key], where, key, shape)
+    assert arr is not None
     return arr
 
 
@@ -143,7 +144,13 @@ class PrimitiveTargets:
     @classmethod
     def from_dict(cls, d: Any, where: str = "targets") -> PrimitiveTargets:
         if not isinstance(d, dict) or "primitive" not in d:
-            raise ModelFormatError(f"{where}: expected an object with key 'primitive' (and fingertips, forces, ...)")
+            raise ModelFormatError(
+                f"{where}: expected an object with key 'primitive' (and fingertips, forces, ...), got {shorten(d)}"
+            )
+        pid = _fields.integer(d["primitive"], where, "primitive")
+        kind = d.get("kind", "contact")
+        if kind not in ("noncontact", "contact", "tactile"):
+            raise ModelFormatError(f"{where}: kind {shorten(kind)} is not one of ['noncontact', 'contact', 'tactile']")
         tips = d.get("fingertips")
         if not isinstance(tips, list) or not tips or not all(isinstance(t, str) for t in tips):
             raise ModelFormatError(f"{where}: 'fingertips' must be a non-empty list of names")
@@ -161,18 +168,29 @@ class PrimitiveTargets:
         if np.any(np.abs(norm - 1.0) > 1e-3):
             j = int(np.argmax(np.abs(norm - 1.0)))
             raise ModelFormatError(f"{where}.normals[{j}]: length {norm[j]:.4g}, expected a unit vector")
+        if not all(s is None or (isinstance(s, str) and s) for s in sensors):
+            raise ModelFormatError(f"{where}: 'sensors' must be {m} pad names or null, got {shorten(sensors)}")
+        forces = _array(d, "forces", (m, 3), where)
+        if np.abs(forces).max(initial=0.0) > MAX_FORCE:
+            raise ModelFormatError(
+                f"{where}: forces: {np.abs(forces).max():.3g} N is beyond the {MAX_FORCE:g} N a fingertip target may be"
+            )
         posture = d.get("posture")
-        err = d.get("cfi_rel_error", 0.0)
+        if posture is not None:
+            _fields.array(posture, where, "posture", (None,))
+        err = _fields.number(d.get("cfi_rel_error", 0.0), where, "cfi_rel_error", optional=True, nonnegative=True)
         fingers = d.get("fingers") or []
+        if not isinstance(fingers, list) or not all(isinstance(f, str) for f in fingers):
+            raise ModelFormatError(f"{where}: 'fingers' must be a list of finger names, got {shorten(fingers)}")
         return cls(
-            primitive=int(d["primitive"]),
-            kind=str(d.get("kind", "contact")),
+            primitive=int(pid or 0),
+            kind=str(kind),
             fingertips=tuple(tips),
             active=np.array(active, dtype=bool),
             sensors=tuple(None if s is None else str(s) for s in sensors),
             points=_array(d, "points", (m, 3), where),
             normals=normals / norm[:, None],
-            forces=_array(d, "forces", (m, 3), where),
+            forces=forces,
             wrench=_array(d, "wrench", (6,), where),
             cfi_target=_array(d, "cfi_target", (6,), where),
             cfi_achieved=_array(d, "cfi_achieved", (6,), where),
@@ -180,7 +198,7 @@ class PrimitiveTargets:
             posture=None if posture is None else _array(d, "posture", (len(posture),), where),
             cfi_normal=_array(d, "cfi_normal", (6,), where) if "cfi_normal" in d else np.zeros(6),
             fingers=tuple(str(f) for f in fingers),
-            extra=dict(d.get("extra") or {}),
+            extra=dict(_fields.mapping(d.get("extra"), where, "extra", optional=True)),
         )
 
 
@@ -241,9 +259,9 @@ class ForceTargets:
     @classmethod
     def from_dict(cls, d: Any, where: str = "targets") -> ForceTargets:
         if not isinstance(d, dict):
-            raise ModelFormatError(f"{where}: expected a JSON object with schema {TARGETS_SCHEMA!r}")
+            raise ModelFormatError(f"{where}: expected a JSON object with schema {TARGETS_SCHEMA!r}, got {shorten(d)}")
         if d.get("schema") != TARGETS_SCHEMA:
-            raise ModelFormatError(f"{where}: schema {d.get('schema')!r} is not {TARGETS_SCHEMA!r}")
+            raise ModelFormatError(f"{where}: schema {shorten(d.get('schema'))} is not {TARGETS_SCHEMA!r}")
         for key in ("robot", "object", "mu", "primitives"):
             if key not in d:
                 raise ModelFormatError(f"{where}: missing key {key!r}")
@@ -255,14 +273,16 @@ class ForceTargets:
             if pt.primitive in prims:
                 raise ModelFormatError(f"{where}: primitives[{i}] repeats primitive id {pt.primitive}")
             prims[pt.primitive] = pt
-        try:
-            mu = float(d["mu"])
-        except (TypeError, ValueError):
-            raise ModelFormatError(f"{where}: mu must be a number, got {d['mu']!r}") from None
-        lam = d.get("lam")
+        if not prims:
+            raise ModelFormatError(f"{where}: 'primitives' is empty; expected the targets of each primitive")
+        mu = float(_fields.number(d["mu"], where, "mu", positive=True) or 0.0)
+        lam = _fields.number(d.get("lam"), where, "lam", optional=True, positive=True)
+        robot = _fields.text(d["robot"], where, "robot")
+        obj = _fields.text(d["object"], where, "object")
+        _fields.mapping(d.get("params"), where, "params", optional=True)
         return cls(
-            robot=str(d["robot"]),
-            object=str(d["object"]),
+            robot=str(robot),
+            object=str(obj),
             mu=mu,
             primitives=prims,
             lam=float("nan") if lam is None else float(lam),
