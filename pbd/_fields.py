@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from pbd.errors import ModelFormatError, PbdError, shorten
 
-__all__ = ["array", "integer", "mapping", "number", "sequence", "text"]
+__all__ = ["NAME_LENGTH", "array", "integer", "mapping", "number", "sequence", "text"]
 
 Err = type[PbdError]
 
@@ -30,15 +30,28 @@ def _fail(error: Err, where: str, field: str, expected: str, value: Any, why: st
     return error(f"{at}: expected {expected}, got {shorten(value)}{f' ({why})' if why else ''}")
 
 
+NAME_LENGTH = 256
+"""Longest name (device, sensor, region, units, robot) a file may give [characters]."""
+
+
 def text(
-    value: Any, where: str, field: str, *, error: Err = ModelFormatError, optional: bool = False, empty: bool = False
+    value: Any,
+    where: str,
+    field: str,
+    *,
+    error: Err = ModelFormatError,
+    optional: bool = False,
+    empty: bool = False,
+    max_len: int = 4096,
 ) -> str | None:
-    """A string field (``optional``: null allowed; ``empty``: "" allowed)."""
+    """A string field (``optional``: null allowed; ``empty``: "" allowed; at most ``max_len`` characters)."""
     if value is None and optional:
         return None
     if not isinstance(value, str) or (not empty and not value.strip()):
         kind = "a string or null" if optional else "a non-empty string"
         raise _fail(error, where, field, kind, value)
+    if len(value) > max_len or "\x00" in value:
+        raise _fail(error, where, field, f"a string of at most {max_len} characters, without NUL", value)
     return value
 
 

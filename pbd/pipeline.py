@@ -24,7 +24,7 @@ from typing import Any
 from pbd._io import check_output_path
 from pbd.errors import ConfigError, LogFormatError, OutputExistsError
 
-__all__ = ["OUTPUT_FILES", "default_demo", "run_pipeline"]
+__all__ = ["OUTPUT_FILES", "check_execution_args", "check_execution_length", "default_demo", "run_pipeline"]
 
 OUTPUT_FILES = ("primitives.json", "model.json", "targets.json", "exec.h5", "report/report.json", "report/report.md")
 """Files :func:`run_pipeline` writes (plus figures under report/ and exec.mp4 with video)."""
@@ -50,6 +50,37 @@ def default_demo() -> Path:
             f"{path}: the embedded screw demo is missing (make it with `pbd synth screw -o {path}` or give a DEMO)"
         )
     return path
+
+
+def check_execution_args(*, time_scale: float, control_rate: float, hinge_damping: float) -> None:
+    """Refuse execution settings that cannot run, before any work or output (option names in the messages)."""
+    import math
+
+    for option, value in (("--time-scale", time_scale), ("--control-rate", control_rate)):
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            raise ConfigError(f"{option} must be a positive number, got {value!r}")
+    if control_rate > 1e5:
+        raise ConfigError(f"--control-rate must be at most 100000 Hz (the simulator's rate), got {control_rate!r}")
+    if not (isinstance(hinge_damping, int | float) and math.isfinite(hinge_damping) and hinge_damping >= 0):
+        raise ConfigError(f"--hinge-damping must be a non-negative number [N m s/rad], got {hinge_damping!r}")
+
+
+def check_execution_length(duration: float, *, time_scale: float, control_rate: float, where: str) -> None:
+    """Refuse, before any work, an execution longer than the executor's bound (``MAX_STEPS`` control steps).
+
+    ``duration`` [s] is the demo time to reproduce (a log's duration, a sequence's last segment end
+    minus its first start); the execution adds approach/release phases of a few seconds.
+    """
+    import math
+
+    from pbd.execution.executor import MAX_STEPS
+
+    steps = duration * time_scale * control_rate
+    if not math.isfinite(steps) or steps > MAX_STEPS:
+        raise ConfigError(
+            f"{where}: {duration:.4g} s of demonstration x --time-scale {time_scale:g} at {control_rate:g} Hz is "
+            f"{steps:.3g} control steps, more than the {MAX_STEPS:.0e} one execution may take (check the times)"
+        )
 
 
 def _check_outputs(out: Path, overwrite: bool, video: bool) -> None:
@@ -125,12 +156,14 @@ def run_pipeline(
     from pbd.targets.glove import glove_fixture, glove_params, glove_targets, glove_timing
 
     wall0 = time.perf_counter()
+    check_execution_args(time_scale=time_scale, control_rate=control_rate, hinge_damping=hinge_damping)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"{out}: exists and is not a folder; give a folder for the outputs")
     _check_outputs(out, overwrite, video)
     demo_file = Path(demo_path) if demo_path is not None else default_demo()
     demo = logs.load(demo_file)
+    check_execution_length(demo.duration, time_scale=time_scale, control_rate=control_rate, where=str(demo_file))
     if method == "tactile" and model is None:
         raise ConfigError("method 'tactile' needs a trained classifier: pass model=<path> (--model)")
 

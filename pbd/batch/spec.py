@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pbd.errors import ConfigError
+from pbd.errors import ConfigError, shorten
 
 __all__ = ["PIPELINE_KEYS", "BatchItem", "BatchSpec", "load_spec"]
 
@@ -125,7 +125,7 @@ def _expand_inputs(patterns: list[str], base: Path, where: str) -> list[str]:
         full = pat if os.path.isabs(pat) else str(base / pat)
         hits = sorted(glob.glob(full, recursive=True))
         if not hits:
-            raise ConfigError(f"{where}: inputs pattern {pat!r} matches no file (looked in {base})")
+            raise ConfigError(f"{where}: inputs pattern {shorten(pat)} matches no file (looked in {base})")
         found.extend(h for h in hits if h not in found)
     return found
 
@@ -145,20 +145,20 @@ def _check_pipeline_values(params: dict[str, Any], where: str) -> None:
     """Refuse values the pipeline would reject, before any item runs (a typo fails the spec, not N items)."""
     k = params.get("k", 2)
     if not (k == "auto" or (isinstance(k, int) and not isinstance(k, bool) and k >= 1)):
-        raise ConfigError(f'{where}: k must be a positive integer or "auto", got {k!r}')
+        raise ConfigError(f'{where}: k must be a positive integer or "auto", got {shorten(k)}')
     method = params.get("method", "cfi")
     if method not in ("cfi", "raw", "tactile"):
-        raise ConfigError(f"{where}: method must be one of cfi, raw, tactile, got {method!r}")
+        raise ConfigError(f"{where}: method must be one of cfi, raw, tactile, got {shorten(method)}")
     robot = params.get("robot")
     if robot is not None:
         if not isinstance(robot, str):
-            raise ConfigError(f"{where}: robot must be a robot name or a .toml path, got {robot!r}")
-        if not robot.endswith(".toml") and not Path(robot).is_file():
+            raise ConfigError(f"{where}: robot must be a robot name or a .toml path, got {shorten(robot)}")
+        if not robot.endswith(".toml") and "/" not in robot:
             from pbd.robot.config import known_robots
 
             names = known_robots()
             if names and robot not in names:
-                raise ConfigError(f"{where}: unknown robot {robot!r}; known robots: {names} (or a .toml path)")
+                raise ConfigError(f"{where}: unknown robot {shorten(robot)}; known robots: {names} (or a .toml path)")
 
 
 def spec_from_dict(raw: dict[str, Any], *, base: Path, where: str = "batch spec") -> BatchSpec:
@@ -174,7 +174,7 @@ def spec_from_dict(raw: dict[str, Any], *, base: Path, where: str = "batch spec"
     inputs = _expand_inputs(patterns, base, where)
     seed = raw.get("seed", 0)
     if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**32:
-        raise ConfigError(f"{where}: seed must be an integer in [0, 2**32 - 1], got {seed!r}")
+        raise ConfigError(f"{where}: seed must be an integer in [0, 2**32 - 1], got {shorten(seed)}")
 
     combos: list[dict[str, Any]] = []
     sweep = raw.get("sweep")
@@ -221,10 +221,20 @@ def spec_from_dict(raw: dict[str, Any], *, base: Path, where: str = "batch spec"
             inp = params.pop("input")
             full = inp if os.path.isabs(inp) else str(base / inp)
             if not os.path.exists(full):
-                raise ConfigError(f"{where}: items[{i}]: input {inp!r} does not exist (looked in {base})")
+                raise ConfigError(f"{where}: items[{i}]: input {shorten(inp)} does not exist (looked in {base})")
             targets = [full]
         for inp in targets:
             add(inp, params)
+    for it in items:  # paths inside the spec are relative to the spec's folder, never to the working directory
+        for key in ("robot", "model"):
+            value = it.params.get(key)
+            if isinstance(value, str) and (key == "model" or value.endswith(".toml") or "/" in value):
+                full = value if os.path.isabs(value) else str(base / value)
+                if not os.path.isfile(full):
+                    raise ConfigError(
+                        f"{where}: item {it.item}: {key} {shorten(value)} is not a file (looked in {base})"
+                    )
+                it.params[key] = full
     from pbd.batch.runners import DEFAULT_RUNNER, known_runners, runner_target
 
     runner = runner_target(raw.get("runner", DEFAULT_RUNNER), f"{where}: key 'runner'")

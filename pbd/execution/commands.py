@@ -84,22 +84,30 @@ def _execute(args: argparse.Namespace) -> int:
     from pbd import logs
     from pbd._io import check_output_path
     from pbd.execution import execute
+    from pbd.pipeline import check_execution_args, check_execution_length
     from pbd.primitives import PrimitiveSequence
     from pbd.robot import load_hand
     from pbd.robot.scene import build_scene
     from pbd.sensing import matsuo_prism
 
+    check_execution_args(time_scale=args.time_scale, control_rate=args.control_rate, hinge_damping=args.hinge_damping)
     out = check_output_path(args.output, overwrite=args.force, inputs=[args.primitives])
     if args.video:
         check_output_path(args.video, overwrite=args.force)
     sequence = PrimitiveSequence.load(args.primitives)
-    hand = load_hand(args.robot)
-    if args.targets:
+    check_execution_length(
+        sequence.segments[-1].end - sequence.segments[0].start,
+        time_scale=args.time_scale,
+        control_rate=args.control_rate,
+        where=str(args.primitives),
+    )
+    if args.targets:  # every file is read before the (slow) hand model is built
         from pbd.targets import ForceTargets
 
         targets: Any = ForceTargets.load(args.targets)
     else:
         targets = None  # embedded in the sequence, or computed below
+    hand = load_hand(args.robot)
     layout = sequence.layout if sequence.layout is not None else matsuo_prism()
     fixture = args.fixture
     from pbd.robot.mug import is_glove_layout
@@ -112,7 +120,7 @@ def _execute(args: argparse.Namespace) -> int:
     if targets is None and sequence.targets is None:
         from pbd.targets import make_targets
 
-        print("pbd execute: no targets in the primitive sequence; computing them", file=sys.stderr)
+        print("pbd execute: no targets in the primitive sequence; computing them")
         if is_glove_layout(layout):
             from pbd.targets.glove import glove_params, glove_targets
 

@@ -164,6 +164,28 @@ def _angle_between(r1: NDArray[np.float64], r2: NDArray[np.float64]) -> float:
     return float(math.acos(min(1.0, max(-1.0, c))))
 
 
+MAX_STEPS = 10**6
+"""Most control steps one execution may take (1000 s simulated at 1 kHz; the log holds ~1 kB a step)."""
+
+
+def check_targets_for_hand(targets: Any, hand: Any) -> None:
+    """Refuse targets whose fingertips or postures do not fit ``hand`` (names the primitive and the field)."""
+    tips = tuple(getattr(hand, "fingertips", ()) or ())
+    n_joints = int(getattr(hand, "n_joints", 0) or 0)
+    for pid in getattr(targets, "ids", []):
+        t = targets.for_primitive(pid)
+        if tips and tuple(t.fingertips) != tips:
+            raise ConfigError(
+                f"force targets of primitive {pid}: fingertips {list(t.fingertips)[:8]} are not the hand "
+                f"{hand.name!r}'s {list(tips)}; compute targets for this robot (pbd targets ... --robot {hand.name})"
+            )
+        if t.posture is not None and n_joints and np.shape(t.posture) != (n_joints,):
+            raise ConfigError(
+                f"force targets of primitive {pid}: posture has {np.size(t.posture)} joint angles, the hand "
+                f"{hand.name!r} has {n_joints} joints"
+            )
+
+
 def execute(
     sequence: PrimitiveSequence,
     targets: Any,
@@ -242,6 +264,9 @@ def execute(
             f"the force targets are for robot {robot!r}, the scene's hand is {hand.name!r}: "
             f"compute targets for {hand.name!r} (pbd targets ... --robot {hand.name})"
         )
+    check_targets_for_hand(targets, hand)
+    if not (np.isfinite(time_scale) and time_scale > 0):
+        raise ConfigError(f"time_scale (--time-scale) must be a positive number, got {time_scale!r}")
     m, d = scene.model, scene.data
     if sequence.layout is not None and sequence.layout.names != layout.names:
         raise SceneError(
@@ -285,6 +310,12 @@ def execute(
 
     force_gains = (np.array(controller.kp, dtype=float), np.array(controller.kd, dtype=float))
     free_kp, free_kd = float(free_motion_gains[0]), float(free_motion_gains[1])
+    if not (np.isfinite(sched.duration) and sched.duration / dt < MAX_STEPS):
+        raise ConfigError(
+            f"the execution would last {sched.duration:.4g} s simulated ({sched.duration / dt:.3g} control steps at "
+            f"{1 / dt:g} Hz), more than the {MAX_STEPS:.0e} steps one execution may take: check the sequence's "
+            "segment times and --time-scale"
+        )
     n_steps = math.floor(sched.duration / dt + 1e-9) + 1
     ki_dt = float(force_integral_gain) * dt
     if not (0.0 <= ki_dt < 1.0):

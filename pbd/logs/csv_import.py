@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pbd.errors import LayoutError, LogFormatError
+from pbd.errors import LayoutError, LogFormatError, shorten
 from pbd.logs.demo_log import DemoLog
 from pbd.sensing.layout import SensorLayout
 
@@ -120,9 +120,9 @@ def _column_error(where: str, layout: SensorLayout, missing: list[str], extra: l
     lower = {m.lower(): m for m in missing}
     close = [(e, lower[e.lower()]) for e in extra if e.lower() in lower]
     if close:
-        hint = f" (names are case-sensitive: {close[0][0]!r} vs {close[0][1]!r})"
+        hint = f" (names are case-sensitive: {shorten(close[0][0])} vs {shorten(close[0][1])})"
     return LayoutError(
-        f"{where}:1: columns do not match layout {layout.name!r} ({layout.n_sensors} sensors): "
+        f"{where}:1: columns do not match layout {shorten(layout.name)} ({layout.n_sensors} sensors): "
         + "; ".join(parts)
         + hint
         + "; the header must be 'time', one column per layout sensor name, and optionally 'label'"
@@ -171,7 +171,7 @@ def import_csv(
     reserved = [n for n in lay.names if n.lower() in TIME_COLUMNS or n.lower() == LABEL_COLUMN]
     if reserved:
         raise LayoutError(
-            f"layout {lay.name!r}: sensor name(s) {', '.join(map(repr, reserved))} clash with the CSV's "
+            f"layout {shorten(lay.name)}: sensor name(s) {', '.join(map(repr, reserved))} clash with the CSV's "
             f"time / label columns ({', '.join(TIME_COLUMNS)}, {LABEL_COLUMN}); rename those sensors"
         )
     text = _read_text(p)
@@ -191,7 +191,7 @@ def import_csv(
     time_cols = [j for j, h in enumerate(header) if h.lower() in TIME_COLUMNS and h not in layout_names]
     if not time_cols:
         raise LogFormatError(
-            f"{where}:{header_line}: no 'time' column in the header {header_text.strip()[:80]!r}; "
+            f"{where}:{header_line}: no 'time' column in the header {shorten(header_text.strip()[:80])}; "
             f"expected 'time,<sensor names>[,label]' (time column names: {', '.join(TIME_COLUMNS)}; "
             "any letter case)"
         )
@@ -205,7 +205,8 @@ def import_csv(
     jl = label_cols[0] if label_cols else None
     if jl is not None and label is not None:
         raise LogFormatError(
-            f"{where}:{header_line}: the file has a 'label' column and a label {label!r} was given; use one of them"
+            f"{where}:{header_line}: the file has a 'label' column and a label {shorten(label)} was given; "
+            "use one of them"
         )
     sensor_cols = [j for j in range(ncol) if j != jt and j != jl]
     names = [header[j] for j in sensor_cols]
@@ -216,7 +217,7 @@ def import_csv(
             raise LogFormatError(f"{where}:{header_line}: column {j + 1} has an empty name")
         if h in seen:
             raise LogFormatError(
-                f"{where}:{header_line}: column name {h!r} appears twice (columns {seen[h] + 1} and {j + 1})"
+                f"{where}:{header_line}: column name {shorten(h)} appears twice (columns {seen[h] + 1} and {j + 1})"
             )
         seen[h] = j
     missing = [n for n in lay.names if n not in seen]
@@ -239,7 +240,7 @@ def import_csv(
     bad = np.flatnonzero(~np.isfinite(time))
     if bad.size:
         raise LogFormatError(
-            f"{where}:{line_no[bad[0]]}: time is {body.text(bad[0], 0)!r}; times must be finite numbers"
+            f"{where}:{line_no[bad[0]]}: time is {shorten(body.text(bad[0], 0))}; times must be finite numbers"
         )
     dt = np.diff(time)
     bad = np.flatnonzero(dt <= 0)
@@ -254,8 +255,8 @@ def import_csv(
     if nonfinite.any():
         k, j = np.argwhere(nonfinite)[0]
         raise LogFormatError(
-            f"{where}:{line_no[k]}: sensor {lay.names[j]!r}: reading is {body.text(k, j + 1)!r}; readings must be "
-            "finite numbers"
+            f"{where}:{line_no[k]}: sensor {shorten(lay.names[j])}: reading is {shorten(body.text(k, j + 1))}; "
+            "readings must be finite numbers"
         )
     labels: NDArray[np.str_] | None = None
     if jl is not None:
@@ -310,8 +311,8 @@ def _not_a_number(cell: str) -> str:
     if cell == "":
         return "empty cell"
     if "," in cell and cell.replace(",", "", 1).lstrip("+-").isdigit():
-        return f"{cell!r} is not a number (decimal comma? write numbers with a '.' decimal point)"
-    return f"{cell!r} is not a number"
+        return f"{shorten(cell)} is not a number (decimal comma? write numbers with a '.' decimal point)"
+    return f"{shorten(cell)} is not a number"
 
 
 def _locate_bad_cell(
@@ -326,7 +327,7 @@ def _locate_bad_cell(
                 float(cell)
             except ValueError:
                 what = _not_a_number(cell)
-                raise LogFormatError(f"{where}:{line_no[k]}: column {columns[j]!r}: {what}") from None
+                raise LogFormatError(f"{where}:{line_no[k]}: column {shorten(columns[j])}: {what}") from None
 
 
 def _parse_body(
@@ -377,7 +378,7 @@ def _parse_body(
                     float(cells[k, j])
                 except ValueError:
                     what = _not_a_number(str(cells[k, j]))
-                    raise LogFormatError(f"{where}:{line_no[k]}: column {columns[j]!r}: {what}") from None
+                    raise LogFormatError(f"{where}:{line_no[k]}: column {shorten(columns[j])}: {what}") from None
         raise  # pragma: no cover - astype and float agree
     labels = [row[jl] for row in rows] if jl is not None else None
     return _Body(values, labels, lambda k, j: str(cells[k, j]))

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pbd.errors import LogFormatError
+from pbd.errors import LogFormatError, shorten
 from pbd.logs.csv_import import remap_frame_error
 from pbd.logs.demo_log import DemoLog
 from pbd.sensing.layout import Calibration, SensorLayout
@@ -144,7 +144,7 @@ def _header_int(header: dict[str, str], key: str, where: str, line_of: dict[str,
     try:
         v = int(header[key].split()[0])
     except (ValueError, IndexError):
-        raise LogFormatError(f"{where}:{line_of[key]}: {key} {header[key]!r} is not an integer") from None
+        raise LogFormatError(f"{where}:{line_of[key]}: {key} {shorten(header[key])} is not an integer") from None
     if v <= 0:
         raise LogFormatError(f"{where}:{line_of[key]}: {key} must be positive, got {v}")
     return v
@@ -156,7 +156,7 @@ def _quantity(header: dict[str, str], key: str, units: dict[str, float], where: 
     unit = m.group(2).lower() if m else ""
     if m is None or unit not in units:
         raise LogFormatError(
-            f"{where}:{line_of[key]}: {key} {header[key]!r} is not '<number> <unit>' with a unit among "
+            f"{where}:{line_of[key]}: {key} {shorten(header[key])} is not '<number> <unit>' with a unit among "
             f"{', '.join(sorted(set(units)))}"
         )
     return float(m.group(1)) * units[unit]
@@ -170,7 +170,7 @@ def _n_lines(lines: list[str]) -> int:
 def _parse_frame_line(s: str, line: int) -> tuple[int, float | None, float | None]:
     m = _FRAME_RE.match(s)
     if m is None:
-        raise _BadFrame(line, f"malformed frame line {s[:60]!r}; expected 'Frame <number>[, <time>, ...]'", None)
+        raise _BadFrame(line, f"malformed frame line {shorten(s[:60])}; expected 'Frame <number>[, <time>, ...]'", None)
     number = int(m.group(1))
     rest = m.group(2)
     t: float | None = None
@@ -181,9 +181,9 @@ def _parse_frame_line(s: str, line: int) -> tuple[int, float | None, float | Non
             try:
                 t = float(first)
             except ValueError:
-                raise _BadFrame(line, f"frame time {first!r} is not a number", number) from None
+                raise _BadFrame(line, f"frame time {shorten(first)} is not a number", number) from None
             if not math.isfinite(t):
-                raise _BadFrame(line, f"frame time {first!r} is not finite", number)
+                raise _BadFrame(line, f"frame time {shorten(first)} is not finite", number)
         rs = _RAW_SUM_RE.search(rest)
         if rs:
             raw_sum = float(rs.group(1))
@@ -226,14 +226,14 @@ def _parse_grid(
                 try:
                     float(arr[r, c])
                 except ValueError:
-                    what = "empty cell" if arr[r, c] == "" else f"cell {str(arr[r, c])!r} is not a number or B"
+                    what = "empty cell" if arr[r, c] == "" else f"cell {shorten(str(arr[r, c]))} is not a number or B"
                     raise _BadFrame(start + r + 1, f"frame {number}, row {r}, column {c}: {what}", number) from None
         raise  # pragma: no cover - astype and float agree
     bad = ~np.isfinite(values)
     if bad.any():
         r, c = np.argwhere(bad)[0]
         raise _BadFrame(
-            start + r + 1, f"frame {number}, row {r}, column {c}: cell {str(arr[r, c])!r} is not finite", number
+            start + r + 1, f"frame {number}, row {r}, column {c}: cell {shorten(str(arr[r, c]))} is not finite", number
         )
     return values, mask
 
@@ -313,7 +313,7 @@ def _units(
     if u in FORCE_UNITS:
         return "N", FORCE_UNITS[u], None, None
     raise LogFormatError(
-        f"{where}:{line_of.get('UNITS', 0)}: UNITS {units!r} not supported; valid: raw, a pressure "
+        f"{where}:{line_of.get('UNITS', 0)}: UNITS {shorten(units)} not supported; valid: raw, a pressure "
         f"({', '.join(sorted(PRESSURE_UNITS))}) or a force ({', '.join(sorted(FORCE_UNITS))})"
     )
 
@@ -366,7 +366,7 @@ def import_tekscan(path: str | os.PathLike[str], *, allow_truncated: bool = Fals
             spf = float(header["SECONDS_PER_FRAME"].split()[0])
         except (ValueError, IndexError):
             raise LogFormatError(
-                f"{where}:{line_of['SECONDS_PER_FRAME']}: SECONDS_PER_FRAME {header['SECONDS_PER_FRAME']!r} "
+                f"{where}:{line_of['SECONDS_PER_FRAME']}: SECONDS_PER_FRAME {shorten(header['SECONDS_PER_FRAME'])} "
                 "is not a number"
             ) from None
         if not (math.isfinite(spf) and spf > 0):

@@ -39,7 +39,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pbd.errors import ConfigError, RobotModelError
+from pbd import _fields
+from pbd.errors import ConfigError, RobotModelError, shorten
 from pbd.resources import robots_dir as _robots_dir
 from pbd.sensing.glove import FARIA_REGIONS
 
@@ -147,29 +148,52 @@ def _package_share(package: str, where: str) -> Path:
 
 def _resolve_urdf(value: Any, toml_path: Path) -> tuple[Path, tuple[Path, ...]]:
     where = f"{toml_path}: key 'urdf'"
-    if isinstance(value, str):
+    if isinstance(value, str) and value.strip() and len(value) < 4096 and "\x00" not in value:
         path = (toml_path.parent / value).resolve()
         dirs: tuple[Path, ...] = (path.parent,)
-    elif isinstance(value, dict) and "package" in value and "path" in value:
+    elif (
+        isinstance(value, dict)
+        and set(value) == {"package", "path"}
+        and all(isinstance(v, str) and v and len(v) < 1024 for v in value.values())
+    ):
         share = _package_share(str(value["package"]), where)
         path = share / str(value["package"]) / str(value["path"])
         if not path.is_file():
             path = share / str(value["path"])
+        if share.resolve() not in path.resolve().parents:
+            raise ConfigError(f"{where}: path {shorten(value['path'])} leaves the package's share folder {share}")
         dirs = (share, path.parent.parent / "meshes", path.parent)
     else:
         raise ConfigError(
-            f"{where}: expected a path relative to the TOML or {{ package = ..., path = ... }}, got {value!r}"
+            f"{where}: expected a path relative to the TOML or {{ package = ..., path = ... }}, got {shorten(value)}"
         )
     if not path.is_file():
         raise RobotModelError(f"{where}: URDF file {path} does not exist")
     return path, dirs
 
 
+_MAX_TOML_BYTES = 4 * 2**20
+_TOP_KEYS = {
+    "name",
+    "description",
+    "urdf",
+    "fingers",
+    "fingertip_frames",
+    "tip_radius",
+    "joints",
+    "postures",
+    "regions",
+    "scene",
+    "grasp",
+}
+_POSITIVE_KEYS = {"tip_radius", "torque_limit"}
+
+
 def _vec3(raw: dict[str, Any], key: str, default: list[float], where: str) -> NDArray[np.float64]:
     value = raw.get(key, default)
     arr = np.asarray(value, dtype=np.float64) if isinstance(value, list) else np.array([math.nan])
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ConfigError(f"{where}: key {key!r} must be 3 numbers, got {value!r}")
+        raise ConfigError(f"{where}: key {key!r} must be 3 numbers, got {shorten(value)}")
     return arr
 
 
@@ -179,15 +203,23 @@ def _float(raw: dict[str, Any], key: str, where: str, default: float | None = No
             raise ConfigError(f"{where}: missing key {key!r}")
         return default
     value = raw[key]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
-        raise ConfigError(f"{where}: key {key!r} must be a non-negative number, got {value!r}")
+    positive = key in _POSITIVE_KEYS
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not math.isfinite(value)
+        or value < 0
+        or (positive and value == 0)
+    ):
+        kind = "a positive" if positive else "a non-negative"
+        raise ConfigError(f"{where}: key {key!r} must be {kind} number, got {shorten(value)}")
     return float(value)
 
 
 def _float_any(raw: dict[str, Any], key: str, default: float, where: str) -> float:
     value = raw.get(key, default)
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ConfigError(f"{where}: key {key!r} must be a number, got {value!r}")
+        raise ConfigError(f"{where}: key {key!r} must be a number, got {shorten(value)}")
     return float(value)
 
 
@@ -195,16 +227,32 @@ def parse_robot_config(path: Path) -> RobotConfig:
     """Read and check one robot TOML (frames are checked against the URDF by ``load_hand``)."""
     path = Path(path)
     try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError as exc:
-        raise RobotModelError(f"robot config {path} does not exist") from exc
+        if path.is_file() and path.stat().st_size > _MAX_TOML_BYTES:
+            raise ConfigError(f"{path}: {path.stat().st_size} bytes is too large for a robot config")
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise RobotModelError(f"robot config {path} does not exist") from None
     except IsADirectoryError:
         raise RobotModelError(f"robot config {path} is a directory; give a robot .toml file") from None
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: not a text file; expected a robot config (.toml, see docs/robots.md)") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+        raise ConfigError(f"{path}: not valid TOML: {shorten(str(exc), 160)}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: TOML nested too deeply to read; expected a robot config") from None
+    except OSError as exc:
+        raise RobotModelError(f"robot config {path}: cannot be read ({exc.strerror})") from None
     where = str(path)
+    unknown_keys = sorted(set(raw) - _TOP_KEYS)
+    if unknown_keys:
+        raise ConfigError(f"{where}: unknown key(s) {shorten(unknown_keys)}; valid keys are {sorted(_TOP_KEYS)}")
+    for table in ("joints", "postures", "regions", "scene", "grasp"):
+        if table in raw and not isinstance(raw[table], dict):
+            raise ConfigError(f"{where}: [{table}] must be a table, got {shorten(raw[table])}")
+    if "name" in raw:
+        _fields.text(raw["name"], where, "key 'name'", error=ConfigError, max_len=_fields.NAME_LENGTH)
+    if "description" in raw:
+        _fields.text(raw["description"], where, "key 'description'", error=ConfigError, empty=True)
     if "urdf" not in raw:
         raise ConfigError(f"{where}: missing key 'urdf'")
     urdf_path, mesh_dirs = _resolve_urdf(raw["urdf"], path)
@@ -217,7 +265,10 @@ def parse_robot_config(path: Path) -> RobotConfig:
         or not fingers
         or not all(isinstance(x, str) for x in fingers + frames)
     ):
-        raise ConfigError(f"{where}: 'fingers' and 'fingertip_frames' must be lists of names of equal length")
+        raise ConfigError(
+            f"{where}: 'fingers' and 'fingertip_frames' must be lists of names of equal length, got "
+            f"{shorten(fingers)} and {shorten(frames)}"
+        )
     joints = raw.get("joints", {})
     jwhere = f"{where} [joints]"
     tl = joints.get("torque_limit")
@@ -231,8 +282,8 @@ def parse_robot_config(path: Path) -> RobotConfig:
             raise ConfigError(f"{where} [postures.{pname}]: expected a table joint name -> angle [rad]")
         postures[str(pname)] = {}
         for jn, val in table.items():
-            if isinstance(val, bool) or not isinstance(val, int | float):
-                raise ConfigError(f"{where} [postures.{pname}]: {jn} must be an angle [rad], got {val!r}")
+            if isinstance(val, bool) or not isinstance(val, int | float) or not math.isfinite(val):
+                raise ConfigError(f"{where} [postures.{pname}]: {jn} must be an angle [rad], got {shorten(val)}")
             postures[str(pname)][str(jn)] = float(val)
     regions = raw.get("regions", {})
     if not isinstance(regions, dict) or not all(isinstance(v, str) for v in regions.values()):

@@ -289,13 +289,20 @@ class SensorLayout:
             for key in ("name", "position", "normal"):
                 if key not in s:
                     raise LayoutError(f"{here}: missing key {key!r}")
-            name = _fields.text(s["name"], where, f"sensors[{i}].name", error=LayoutError)
+            name = _fields.text(s["name"], where, f"sensors[{i}].name", error=LayoutError, max_len=_fields.NAME_LENGTH)
             names.append(name)
             here = f"{where}: sensor {shorten(name)}"
             positions.append(_vec3(s["position"], f"{here} position"))
             normals.append(_vec3(s["normal"], f"{here} normal"))
             regions.append(
-                _fields.text(s.get("region"), where, f"sensors[{i}].region", error=LayoutError, optional=True)
+                _fields.text(
+                    s.get("region"),
+                    where,
+                    f"sensors[{i}].region",
+                    error=LayoutError,
+                    optional=True,
+                    max_len=_fields.NAME_LENGTH,
+                )
             )
         cal = d.get("calibration")
         calibration = None
@@ -326,8 +333,10 @@ class SensorLayout:
             )
         _check_object(d.get("object"), where)
         sat = _fields.number(d.get("saturation"), where, "saturation", error=LayoutError, optional=True, positive=True)
-        layout_name = _fields.text(d["name"], where, "name", error=LayoutError)
-        units = _fields.text(d.get("reading_units", "N"), where, "reading_units", error=LayoutError)
+        layout_name = _fields.text(d["name"], where, "name", error=LayoutError, max_len=_fields.NAME_LENGTH)
+        units = _fields.text(
+            d.get("reading_units", "N"), where, "reading_units", error=LayoutError, max_len=_fields.NAME_LENGTH
+        )
         try:  # the checks of __post_init__ (duplicate names, unit normals) say which file they concern
             return cls(
                 name=str(layout_name),
