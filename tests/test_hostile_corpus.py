@@ -723,8 +723,10 @@ def _append(extra: str):
     return lambda text: text + "\n" + extra + "\n"
 
 
+# a TOML cut at a table boundary is still valid TOML (missing tables take defaults): only the cuts inside a value
+TRUNCATIONS_KEPT_VALID = ("truncated_half", "truncated_90pc")
 ROBOT_CASES = {
-    **{f"bytes:{k}": None for k in BYTES if k != "deep_nesting"},
+    **{f"bytes:{k}": None for k in BYTES if k not in ("deep_nesting", *TRUNCATIONS_KEPT_VALID)},
     "syntax": _append("this is = = not toml"),
     "deep_arrays": _append("deep = " + "[" * 5000 + "]" * 5000),
     "no_urdf": _toml_edit('urdf = { package = "example-robot-data"', 'urdf_x = { package = "example-robot-data"'),
@@ -797,7 +799,7 @@ def test_hostile_robot_toml(bases, tmp_path, name):
 
 
 SPEC_CASES = {
-    **{f"bytes:{k}": None for k in BYTES if k != "deep_nesting"},
+    **{f"bytes:{k}": None for k in BYTES if k not in ("deep_nesting", *TRUNCATIONS_KEPT_VALID)},
     "syntax": lambda d: 'inputs = "demo.h5\n',
     "no_inputs": lambda d: "seed = 0\n",
     "inputs_int": lambda d: "inputs = 3\n",
@@ -911,8 +913,8 @@ def _tek(old, new, count=1):
     return apply
 
 
-TEK_CASES = {
-    **{f"bytes:{k}": None for k in BYTES if k != "deep_nesting"},
+TEK_CASES = {  # (unknown header keys are ignored, as Tekscan versions add their own: garbling one is not an error)
+    **{f"bytes:{k}": None for k in BYTES if k not in ("deep_nesting", "latin1_garbage")},
     "header_only": lambda t: t.split("ASCII_DATA @@")[0],
     "no_ascii_data": _tek("ASCII_DATA @@", "DATA"),
     "rows_huge": _tek("ROWS 3", "ROWS 1000000000"),
@@ -939,7 +941,7 @@ TEK_CASES = {
     "row_long": _tek("\n0,1,2,3\n", "\n0,1,2,3,4,5\n"),
     "raw_sum_wrong": _tek("Raw Sum=,,", "Raw Sum=,,1", 1),
     "frame_line_garbage": _tek("Frame 2,", "Frme two,"),
-    "no_end_marker": lambda t: t.rstrip().removesuffix("@@"),
+    "no_end_marker_and_last_frame_cut": lambda t: t.rstrip().removesuffix("@@").rstrip().rsplit("\n", 1)[0],
     "unicode_header": _tek("SENSOR_TYPE 6900", "SENSOR_TYPE \u4e2d\u6587\u00e9" * 2000),
     "nul_in_header": _tek("SENSOR_TYPE 6900", "SENSOR_TYPE 69\x0000"),
 }

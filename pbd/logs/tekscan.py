@@ -107,6 +107,9 @@ def _read_lines(p: Path) -> list[str]:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         text = data.decode("latin-1")  # Windows exports: header paths/comments in a legacy code page
+    if "\x00" in text:
+        line = text.count("\n", 0, text.index("\x00")) + 1
+        raise LogFormatError(f"{p}:{line}: a NUL byte; not a Tekscan ASCII export (a binary file?)")
     return text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
 
 
@@ -159,7 +162,10 @@ def _quantity(header: dict[str, str], key: str, units: dict[str, float], where: 
             f"{where}:{line_of[key]}: {key} {shorten(header[key])} is not '<number> <unit>' with a unit among "
             f"{', '.join(sorted(set(units)))}"
         )
-    return float(m.group(1)) * units[unit]
+    value = float(m.group(1)) * units[unit]
+    if not (math.isfinite(value) and value > 0):
+        raise LogFormatError(f"{where}:{line_of[key]}: {key} must be positive, got {shorten(header[key])}")
+    return value
 
 
 def _n_lines(lines: list[str]) -> int:
@@ -414,6 +420,11 @@ def import_tekscan(path: str | os.PathLike[str], *, allow_truncated: bool = Fals
 
     positions = np.column_stack([cc * col_sp, -rr * row_sp, np.zeros(rr.size)])
     sensor_type = header.get("SENSOR_TYPE", "grid").split()[0] if header.get("SENSOR_TYPE") else "grid"
+    if len(sensor_type) > 64:
+        raise LogFormatError(
+            f"{where}:{line_of.get('SENSOR_TYPE', 0)}: SENSOR_TYPE {shorten(sensor_type)} is {len(sensor_type)} "
+            "characters; expected a sensor model name (at most 64)"
+        )
     layout = SensorLayout(
         name=f"tekscan-{sensor_type.lower()}",
         names=tuple(f"r{r:02d}c{c:02d}" for r, c in zip(rr.tolist(), cc.tolist(), strict=True)),

@@ -187,11 +187,17 @@ _TOP_KEYS = {
     "grasp",
 }
 _POSITIVE_KEYS = {"tip_radius", "torque_limit"}
+_TABLE_KEYS = {
+    "joints": {"torque_limit", "damping", "armature", "frictionloss"},
+    "scene": {"palm_pos", "palm_rpy", "object_pos", "object_rpy", "floor_z", "camera_offset"},
+    "grasp": {"default_contacts", "torque_aware_selection"},
+}
 
 
 def _vec3(raw: dict[str, Any], key: str, default: list[float], where: str) -> NDArray[np.float64]:
     value = raw.get(key, default)
-    arr = np.asarray(value, dtype=np.float64) if isinstance(value, list) else np.array([math.nan])
+    numbers = isinstance(value, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+    arr = np.asarray(value, dtype=np.float64) if numbers else np.array([math.nan])
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise ConfigError(f"{where}: key {key!r} must be 3 numbers, got {shorten(value)}")
     return arr
@@ -249,6 +255,11 @@ def parse_robot_config(path: Path) -> RobotConfig:
     for table in ("joints", "postures", "regions", "scene", "grasp"):
         if table in raw and not isinstance(raw[table], dict):
             raise ConfigError(f"{where}: [{table}] must be a table, got {shorten(raw[table])}")
+        extra = sorted(set(raw.get(table, {})) - _TABLE_KEYS.get(table, set(raw.get(table, {}))))
+        if extra:
+            raise ConfigError(
+                f"{where} [{table}]: unknown key(s) {shorten(extra)}; valid keys are {sorted(_TABLE_KEYS[table])}"
+            )
     if "name" in raw:
         _fields.text(raw["name"], where, "key 'name'", error=ConfigError, max_len=_fields.NAME_LENGTH)
     if "description" in raw:
