@@ -89,6 +89,10 @@ def _evaluate(args: argparse.Namespace) -> int:
         from pbd.targets import ForceTargets
 
         targets = ForceTargets.load(args.targets)
+    from pbd.evaluation.report import check_same_device
+
+    names = {"execution": args.execution, "demo": args.demo, "primitives": args.primitives}
+    check_same_device(exec_log, sequence, demo, names)
     if args.model:
         from pbd.segmentation import load_model
 

@@ -65,6 +65,29 @@ def _num(x: Any) -> float:
     return float("nan") if x is None else float(x)
 
 
+def check_same_device(exec_log: Any, sequence: Any, demo_log: Any = None, inputs: dict[str, Any] | None = None) -> None:
+    """Refuse comparing logs of different devices: the execution carries the demo's layout (same sensors).
+
+    Raises
+    ------
+    LayoutError
+        Naming both files (from ``inputs``) and both layouts.
+    """
+    from pbd.errors import LayoutError, shorten
+
+    names = {k: str((inputs or {}).get(k) or k) for k in ("execution", "demo", "primitives")}
+    ref = exec_log.layout
+    others = [("demo", demo_log.layout if demo_log is not None else None)]
+    others.append(("primitives", getattr(sequence, "layout", None)))
+    for key, lay in others:
+        if lay is not None and tuple(lay.names) != tuple(ref.names):
+            raise LayoutError(
+                f"{names[key]}: layout {shorten(lay.name)} ({lay.n_sensors} sensors) is not the layout of the "
+                f"execution {names['execution']} ({shorten(ref.name)}, {ref.n_sensors} sensors); evaluate an "
+                "execution against the demo and primitives it was made from"
+            )
+
+
 def evaluate(
     exec_log: Any,
     sequence: Any,
@@ -95,6 +118,7 @@ def evaluate(
     wall_time_s : float, optional
         Wall time of the whole pipeline [s]; default the execution's.
     """
+    check_same_device(exec_log, sequence, demo_log, inputs)
     if targets is None:
         embedded = sequence.targets if sequence.targets is not None else exec_log.meta.get("targets")
         if embedded is not None:

@@ -156,9 +156,17 @@ def _execute(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    import math
+
     from pbd import logs
     from pbd.execution.video import render_log_video, scene_for_log
 
+    if args.width < 1 or args.height < 1 or args.width > 8192 or args.height > 8192:
+        raise ConfigError(f"--width/--height must be 1..8192 pixels, got {args.width}x{args.height}")
+    if not (math.isfinite(args.fps) and 0 < args.fps <= 1000):
+        raise ConfigError(f"--fps must be a frame rate in (0, 1000] Hz, got {args.fps}")
+    if not (math.isfinite(args.speed) and args.speed > 0):
+        raise ConfigError(f"--speed must be a positive number, got {args.speed}")
     log = logs.load(args.log)
     if args.viewer:
         return _viewer(log, scene_for_log(log), speed=args.speed)

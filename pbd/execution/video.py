@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from pbd._io import atomic_path
-from pbd.errors import LogFormatError, SceneError
+from pbd.errors import LogFormatError, SceneError, shorten
 from pbd.execution.progress import ProgressBar
 from pbd.robot.render import gl_context
 
@@ -75,6 +75,9 @@ class FrameRenderer:
         self.ctx.free()
 
 
+_SCENE_PARAMS = {"fixture", "hinge_damping"}
+
+
 def scene_for_log(log: Any) -> Any:
     """Rebuild the MuJoCo scene an execution log was recorded in (robot, fixture, layout from meta)."""
     from pbd.robot.scene import build_scene
@@ -82,7 +85,19 @@ def scene_for_log(log: Any) -> Any:
     robot = log.meta.get("robot")
     if not robot:
         raise LogFormatError("log meta has no 'robot': not an execution log (record one with `pbd execute`)")
-    params = dict(log.meta.get("scene_params") or {"fixture": log.meta.get("fixture", "hinge")})
+    from pbd.robot.config import known_robots
+
+    if not isinstance(robot, str) or robot not in known_robots():
+        # a name inside a file is never taken as a path (relative to the working directory or anywhere)
+        raise LogFormatError(
+            f"log meta 'robot' {shorten(robot)} is not a shipped robot ({', '.join(known_robots())}); "
+            "the scene of this log cannot be rebuilt"
+        )
+    params = log.meta.get("scene_params") or {"fixture": log.meta.get("fixture", "hinge")}
+    if not isinstance(params, dict) or not set(params) <= _SCENE_PARAMS:
+        raise LogFormatError(
+            f"log meta 'scene_params' {shorten(params)}: expected an object with keys {sorted(_SCENE_PARAMS)}"
+        )
     return build_scene(robot, log.layout, **params)
 
 

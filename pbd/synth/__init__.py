@@ -80,6 +80,12 @@ TASK_DESCRIPTIONS: dict[str, str] = {
 }
 
 
+MAX_DURATION_SCALE = 100.0
+"""Largest ``duration_scale`` of a synthetic demo (the work and the file grow with it)."""
+MAX_REPEATS = 1000
+"""Largest ``repeats`` / ``n_cycles`` of a synthetic demo."""
+
+
 def synthesize(task: str, seed: int = 0, **kw: Any) -> DemoLog:
     """Run task ``task`` of :data:`TASKS` for subject ``seed``; unknown names raise ConfigError."""
     if task not in TASKS:
@@ -89,6 +95,16 @@ def synthesize(task: str, seed: int = 0, **kw: Any) -> DemoLog:
     scale = kw.get("duration_scale")
     if scale is not None and not (isinstance(scale, numbers.Real) and math.isfinite(scale) and scale > 0):
         raise ConfigError(f"synth task {task!r}: duration_scale must be a finite number > 0, got {scale!r}")
+    if scale is not None and scale > MAX_DURATION_SCALE:
+        raise ConfigError(
+            f"synth task {task!r}: duration_scale must be at most {MAX_DURATION_SCALE:g}, got {scale!r}"
+        )
+    for key in ("repeats", "n_cycles"):
+        value = kw.get(key)
+        if value is not None and not (
+            isinstance(value, numbers.Integral) and not isinstance(value, bool) and 1 <= value <= MAX_REPEATS
+        ):
+            raise ConfigError(f"synth task {task!r}: {key} must be a whole number in 1..{MAX_REPEATS}, got {value!r}")
     function = TASKS[task]
     params = inspect.signature(function).parameters
     if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
