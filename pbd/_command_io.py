@@ -27,7 +27,7 @@ from typing import Any
 
 from pbd.errors import OutputExistsError
 
-__all__ = ["ROBOT", "Arg", "OutDir", "check_io", "command_io", "robot_files", "same_file"]
+__all__ = ["ROBOT", "Arg", "OutDir", "check_io", "check_writable", "command_io", "robot_files", "same_file"]
 
 
 @dataclass(frozen=True)
@@ -175,6 +175,32 @@ def check_io(
                 )
 
 
+def check_writable(option: str, path: Path) -> None:
+    """Refuse an output whose folder cannot be created or written, before any work.
+
+    The nearest existing folder on the way to ``path`` must be a folder where a file can be
+    created (probed with a temporary file, removed at once: permissions, read-only or pseudo file
+    systems such as /proc all say no the same way).
+    """
+    import tempfile
+
+    from pbd.errors import ConfigError
+
+    probe = path.parent if not path.is_dir() else path
+    while not os.path.lexists(probe) and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError(f"{option} {path}: {probe} is a file, not a folder; choose an output path in a folder")
+    try:
+        fd, name = tempfile.mkstemp(prefix=".pbd-probe-", dir=probe)
+    except OSError as exc:
+        raise ConfigError(
+            f"{option} {path}: cannot write in {probe} ({exc.strerror}); choose an output path in a writable folder"
+        ) from None
+    os.close(fd)
+    os.unlink(name)
+
+
 class _Rollback:
     """Backups of existing outputs and a record of new ones, to undo a failed command."""
 
@@ -277,6 +303,8 @@ def command_io(
         out_paths = [(_label(a, pos), p) for a in outs for p in a.paths(args)]
         dirs = [(_label(d, pos), d.folder(args), d.patterns(args)) for d in out_dirs if d.folder(args) is not None]
         check_io(in_paths, out_paths, [(o, f, pat) for o, f, pat in dirs if f is not None])
+        for opt, path in out_paths + [(o, f) for o, f, _ in dirs if f is not None]:
+            check_writable(opt, path)
         if not rollback:
             return func(args)
         files = [p for _, p in out_paths]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
 from pbd._command_io import ROBOT, command_io
@@ -72,6 +73,8 @@ def _wrench(text: str) -> str | list[float]:
         values = [float(v) for v in text.split(",")]
     except ValueError:
         raise ConfigError(f"--wrench: expected 'weight', 'zero' or 6 comma-separated numbers, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise ConfigError(f"--wrench: expected 6 finite numbers, got {text!r}")
     if len(values) != 6:
         raise ConfigError(f"--wrench: expected 6 numbers (fx,fy,fz,tx,ty,tz), got {len(values)}")
     return values
@@ -84,6 +87,17 @@ def run_targets(args: argparse.Namespace) -> int:
     from pbd.targets import make_targets
     from pbd.targets.glove import GLOVE_FIXTURE, GLOVE_WRENCH, glove_params, glove_targets
 
+    for option, value, ok in (
+        ("--mu", args.mu, math.isfinite(args.mu) and args.mu > 0),
+        ("--friction-margin", args.friction_margin, 0 < args.friction_margin <= 1),
+        ("--f-min", args.f_min, math.isfinite(args.f_min) and args.f_min >= 0),
+        ("--max-steps", args.max_steps, args.max_steps >= 0),
+    ):
+        if not ok:
+            valid = {"--friction-margin": "a number in (0, 1]", "--mu": "a positive number"}.get(
+                option, "a number >= 0"
+            )
+            raise ConfigError(f"{option} must be {valid}, got {value!r}")
     if not args.output and not args.embed:
         raise ConfigError("pbd targets: give -o/--output and/or --embed PATH (where to write the targets)")
     for out in (args.output, args.embed):

@@ -85,8 +85,11 @@ def test_calibration_round_trip():
         (lambda d: d["sensors"][2].update(position=[0, 0]), "sensor 's03' position: expected 3 finite numbers"),
         (lambda d: d["sensors"][0].pop("normal"), "sensors[0]: missing key 'normal'"),
         (lambda d: d["sensors"][0].update(pressure=1), "sensors[0]: unknown keys ['pressure']"),
-        (lambda d: d.update(saturation=-5), "saturation must be a positive number"),
-        (lambda d: d.update(saturation="high"), "saturation must be a number"),
+        (lambda d: d.update(saturation=-5), "saturation: expected a positive finite number or null, got -5"),
+        (lambda d: d.update(saturation="high"), "saturation: expected a positive finite number or null, got 'high'"),
+        (lambda d: d.update(name=None), "name: expected a non-empty string, got None"),
+        (lambda d: d["sensors"][0].update(name=7), "sensors[0].name: expected a non-empty string, got 7"),
+        (lambda d: d.update(saturation=float("nan")), "saturation: expected a positive finite number or null, got nan"),
         (lambda d: d.update(calibration={"gain": [1, 2]}), "calibration gain must be one number or 3 numbers"),
     ],
 )

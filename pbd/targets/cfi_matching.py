@@ -55,9 +55,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
 
-from pbd.errors import InfeasibleTargetError
+from pbd.errors import ConfigError, InfeasibleTargetError
 from pbd.features import contact_force_index
 from pbd.primitives import Primitive
+
+
+class TargetsInputError(ConfigError, ValueError):
+    """An invalid argument of the target mapping: a user error (one CLI line) and a ``ValueError``."""
+
 
 __all__ = [
     "CfiMatch",
@@ -404,26 +409,26 @@ def match_cfi(
         No forces in the cones and bounds apply ``wrench`` (no feasible start).
     """
     if match not in _MATCH_MODES:
-        raise ValueError(f"match must be one of {_MATCH_MODES}, got {match!r}")
+        raise TargetsInputError(f"match must be one of {_MATCH_MODES}, got {match!r}")
     if cone not in _CONE_MODES:
-        raise ValueError(f"cone must be one of {_CONE_MODES}, got {cone!r}")
+        raise TargetsInputError(f"cone must be one of {_CONE_MODES}, got {cone!r}")
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
     if n.shape != p.shape or p.shape[0] == 0:
-        raise ValueError(f"points and normals must both be (M, 3) with M >= 1, got {p.shape} and {n.shape}")
+        raise TargetsInputError(f"points and normals must both be (M, 3) with M >= 1, got {p.shape} and {n.shape}")
     n = n / np.linalg.norm(n, axis=1, keepdims=True)
     o = np.asarray(origin, dtype=np.float64).reshape(3)
     w = np.asarray(wrench, dtype=np.float64).reshape(6)
     free = tuple(sorted({int(k) for k in free}))
     if any(k < 0 or k > 5 for k in free):
-        raise ValueError(f"free wrench components must be in 0..5, got {free}")
+        raise TargetsInputError(f"free wrench components must be in 0..5, got {free}")
     s_f = np.asarray(force_moment, dtype=np.float64).reshape(3, 3)
     s_t = np.asarray(torque_moment, dtype=np.float64).reshape(3, 3)
     s_f, s_t = 0.5 * (s_f + s_f.T), 0.5 * (s_t + s_t.T)
     cfi_target = cfi_from_moments(s_f, s_t)
     m = p.shape[0]
     if not (0.0 < friction_margin <= 1.0):
-        raise ValueError(f"friction_margin must be in (0, 1], got {friction_margin!r}")
+        raise TargetsInputError(f"friction_margin must be in (0, 1], got {friction_margin!r}")
     mu_c = friction_margin * (mu * math.cos(math.pi / facets) if cone == "inner" else float(mu))
     arm = p - o
     level = math.sqrt(max(float(np.trace(s_f)), 0.0) / m)

@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from pbd.errors import InfeasibleTargetError, LayoutError
 from pbd.primitives import Primitive
 from pbd.sensing.layout import SensorLayout
-from pbd.targets.cfi_matching import cfi_relative_error, contact_cfi
+from pbd.targets.cfi_matching import TargetsInputError, cfi_relative_error, contact_cfi
 from pbd.targets.contact_selection import ContactSet, joint_torques, object_pose
 from pbd.targets.force_targets import PrimitiveTargets
 
@@ -126,7 +126,7 @@ def region_gains(layout: SensorLayout, region_force: str = "mean") -> tuple[dict
     element read the mean).
     """
     if region_force not in REGION_FORCES:
-        raise ValueError(f"region_force must be one of {REGION_FORCES}, got {region_force!r}")
+        raise TargetsInputError(f"region_force must be one of {REGION_FORCES}, got {region_force!r}")
     n = layout.n_sensors
     if layout.calibration is None:
         if layout.reading_units != "N":
