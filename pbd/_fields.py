@@ -141,7 +141,7 @@ def sequence(
 
 
 def _is_number(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool)
+    return isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool | np.bool_)
 
 
 def _check_nested(value: Any, shape: Sequence[int | None], depth: int = 0) -> bool:

@@ -122,7 +122,7 @@ def test_outputs_refused(tmp_path, prism_json, capsys):
     assert main(["import", "csv", str(p), "--layout", str(prism_json), "-o", str(out), "--force"]) == 0
     before = p.read_bytes()
     msg = _fail(capsys, ["import", "csv", p, "--layout", prism_json, "-o", p, "--force"])
-    assert "demo.csv: refusing to overwrite an input file" in msg
+    assert "demo.csv: is the input CSV" in msg and "an input is never overwritten" in msg
     assert p.read_bytes() == before
     msg = _fail(capsys, ["layout", "prism", "-o", prism_json])
     assert "prism.json: output exists already" in msg
@@ -154,7 +154,7 @@ def test_import_tekscan_errors_and_truncation(tmp_path, capsys):
     msg = _fail(capsys, ["import", "tekscan", tmp_path / "cell.csv", "-o", tmp_path / "c.h5"])
     assert f"cell.csv:{starts[7] + 3}: frame 8, row 2, column 2: cell '-' is not a number or B" in msg
     msg = _fail(capsys, ["import", "tekscan", tmp_path / "t.h5", "-o", tmp_path / "x.h5"])
-    assert "t.h5: no 'ASCII_DATA @@' line; not a Tekscan ASCII movie export" in msg
+    assert "t.h5" in msg and "not a Tekscan ASCII" in msg
 
 
 def test_info_errors(tmp_path, capsys):

@@ -78,7 +78,7 @@ def test_frame_labels_recover_labels_and_split_gaps():
         (lambda d: d.update(schema="other/9"), "schema"),
         (lambda d: d["segments"].append({"primitive": 7, "start": 10.0, "end": 11.0}), "primitive 7"),
         (lambda d: d["segments"][1].update(start=0.0), "out of order"),
-        (lambda d: d["primitives"][1].update(cfi_mean=[1, 2]), r"cfi_mean: expected shape \(6,\)"),
+        (lambda d: d["primitives"][1].update(cfi_mean=[1, 2]), r"cfi_mean: expected 6 finite numbers"),
         (lambda d: d["primitives"][0].update(kind="weird"), "kind 'weird'"),
         (lambda d: d["segments"].__setitem__(0, {"start": 0}), r"segments\[0\]"),
     ],

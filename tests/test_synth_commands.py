@@ -53,7 +53,7 @@ def test_write_refuse_force(tmp_path, capsys):
         (["synth", "screw", "--duration-scale", "-1", "-o", "x.h5"], "--duration-scale must be > 0"),
         (["synth", "writing", "--repeats", "2", "-o", "x.h5"], "unknown option(s) ['repeats']"),
         (["synth", "mug-displacement", "--duration-scale", "2", "-o", "x.h5"], "unknown option(s)"),
-        (["synth", "screw", "--repeats", "0", "-o", "x.h5"], "repeats must be an integer >= 1"),
+        (["synth", "screw", "--repeats", "0", "-o", "x.h5"], "repeats must be a whole number in 1..1000, got 0"),
     ],
 )
 def test_user_errors_exit_2_with_one_line(argv, message, capsys, tmp_path, monkeypatch):

@@ -65,7 +65,8 @@ def _vec3(value: Any, what: str) -> NDArray[np.float64]:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise LayoutError(f"{what}: expected 3 numbers [x, y, z], got {shorten(value)}") from exc
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or not all(_fields._is_number(v) for v in np.ravel(value)):
+    typed = not isinstance(value, list | tuple) or all(_fields._is_number(v) for v in value)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or not typed:
         raise LayoutError(f"{what}: expected 3 finite numbers [x, y, z], got {shorten(value)}")
     return arr
 
