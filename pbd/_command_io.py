@@ -9,7 +9,7 @@ Before the command does any work, :func:`check_io` compares every output (and ev
 output folder will receive) with every input, resolved (symlinks, ``..``, relative paths) and
 by identity (``st_dev``/``st_ino``: hard links), and with every other output; a clash is an
 :class:`~pbd.errors.OutputExistsError` whether or not ``--force`` is given. While the command
-runs, every output file that already existed is kept as a hard-linked backup; if the command
+runs, every output file that already existed is kept as a backup copy; if the command
 fails (any exception), the outputs it created are removed and the backups put back, so a failing
 command leaves the file system as it found it.
 """
@@ -20,6 +20,7 @@ import argparse
 import fnmatch
 import functools
 import os
+import shutil
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -222,10 +223,10 @@ class _Rollback:
                 try:
                     if os.path.lexists(bak):
                         bak.unlink()
-                    os.link(p, bak)
+                    shutil.copy2(p, bak)  # a copy, not a hard link: an in-place write must not reach it
                     self.backups.append((p, bak))
                 except OSError:
-                    pass  # no hard links here: the file is at least never replaced half-written
+                    pass  # cannot back up here: the file is at least never replaced half-written
         for d in folders:
             if d.is_dir():
                 self.dir_snapshots[d] = _tree(d)
@@ -268,8 +269,6 @@ def _rmdir_empty(d: Path) -> None:
 
 
 def _rmtree(d: Path) -> None:
-    import shutil
-
     if d.is_dir():
         shutil.rmtree(d, ignore_errors=True)
 
