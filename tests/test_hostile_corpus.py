@@ -342,6 +342,13 @@ JSON_FORMATS = {
     "model": ("model.json", MODEL_FIELDS),
     "tactile": ("tactile.json", TACTILE_FIELDS),
 }
+REQUIRED = {  # top-level keys without a default: deleting one is an error (the others are optional)
+    "layout": ("name", "sensors"),
+    "prims": ("primitives", "segments"),
+    "targets": ("robot", "mu", "primitives"),
+    "model": ("params", "gmm", "scaler", "transmat", "n_primitives", "n_features", "rate"),
+    "tactile": ("params", "classes", "regions", "level_counts"),
+}
 TOP_LEVEL = {"null": None, "list": [], "string": "x", "number": 3, "bool": True, "empty_object": {}}
 
 
@@ -354,7 +361,7 @@ def _json_cases():
             cases.append((fmt, f"top:{name}", value))
         cases.append((fmt, "extra_key", ("__extra__", 1)))
         for path, kind in fields.items():
-            if "." not in path and path not in ("schema",):
+            if path in REQUIRED[fmt]:
                 cases.append((fmt, f"{path}=<deleted>", (path, DELETE)))
             values = _variants(kind) if isinstance(kind, str) else kind
             for i, v in enumerate(values):
@@ -401,6 +408,15 @@ JSON_COMMANDS = {
 }
 
 
+MODES = [pytest.param("one", id="one"), pytest.param("all", id="all", marks=pytest.mark.slow)]
+"""Default suite: each case runs ONE of its format's commands, in turn (so every command meets a
+share of every format's cases); ``-m slow``: every case through every command."""
+
+
+def _templates(templates: list[list[str]], index: int, mode: str) -> list[list[str]]:
+    return templates if mode == "all" else [templates[index % len(templates)]]
+
+
 def _prepare(bases: Path, work: Path) -> None:
     for p in bases.iterdir():
         shutil.copy(p, work / p.name)
@@ -419,8 +435,9 @@ def _argv(template: list[str], work: Path, hostile: str) -> list[str]:
     return out
 
 
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize(("fmt", "name", "change"), JSON_CASES, ids=[f"{c[0]}-{c[1]}" for c in JSON_CASES])
-def test_hostile_json(bases, tmp_path, fmt, name, change):
+def test_hostile_json(bases, tmp_path, fmt, name, change, mode):
     _prepare(bases, tmp_path)
     base_name, _ = JSON_FORMATS[fmt]
     raw = (bases / base_name).read_bytes()
@@ -437,7 +454,8 @@ def test_hostile_json(bases, tmp_path, fmt, name, change):
         else:
             _set(doc, path, value if value is DELETE else copy.deepcopy(value))
         hostile.write_text(json.dumps(doc))
-    for template in JSON_COMMANDS[fmt]:
+    index = JSON_CASES.index((fmt, name, change))
+    for template in _templates(JSON_COMMANDS[fmt], index, mode):
         run_hostile(_argv(template, tmp_path, str(hostile)), tmp_path)
 
 
@@ -692,8 +710,9 @@ H5_COMMANDS = [
 ]
 
 
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("name", list(H5_CASES))
-def test_hostile_hdf5(bases, tmp_path, name):
+def test_hostile_hdf5(bases, tmp_path, name, mode):
     _prepare(bases, tmp_path)
     hostile = tmp_path / "hostile.h5"
     raw = (bases / "demo.h5").read_bytes()
@@ -702,7 +721,7 @@ def test_hostile_hdf5(bases, tmp_path, name):
     else:
         hostile.write_bytes(raw)
         H5_CASES[name](hostile)
-    for template in H5_COMMANDS:
+    for template in _templates(H5_COMMANDS, list(H5_CASES).index(name), mode):
         run_hostile(_argv(template, tmp_path, str(hostile)), tmp_path)
 
 
@@ -783,8 +802,9 @@ ROBOT_COMMANDS = [
 ]
 
 
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("name", list(ROBOT_CASES))
-def test_hostile_robot_toml(bases, tmp_path, name):
+def test_hostile_robot_toml(bases, tmp_path, name, mode):
     _prepare(bases, tmp_path)
     hostile = tmp_path / "hostile.toml"
     raw = (bases / "robot.toml").read_bytes()
@@ -792,9 +812,7 @@ def test_hostile_robot_toml(bases, tmp_path, name):
         hostile.write_bytes(BYTES[name[6:]](raw))
     else:
         hostile.write_text(ROBOT_CASES[name](raw.decode()))
-    # two commands per case, rotating (loading a hand is the costly part): every command meets many cases
-    k = list(ROBOT_CASES).index(name)
-    for template in (ROBOT_COMMANDS[0], ROBOT_COMMANDS[1 + k % (len(ROBOT_COMMANDS) - 1)]):
+    for template in _templates(ROBOT_COMMANDS, list(ROBOT_CASES).index(name), mode):
         run_hostile(_argv(template, tmp_path, str(hostile)), tmp_path)
 
 
@@ -892,8 +910,9 @@ def _csv_cases():
 CSV_CASES = _csv_cases()
 
 
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("name", list(CSV_CASES))
-def test_hostile_csv(bases, tmp_path, name):
+def test_hostile_csv(bases, tmp_path, name, mode):
     _prepare(bases, tmp_path)
     hostile = tmp_path / "hostile.csv"
     raw = (bases / "demo.csv").read_bytes()
@@ -901,8 +920,12 @@ def test_hostile_csv(bases, tmp_path, name):
         hostile.write_bytes(BYTES[name[6:]](raw))
     else:
         hostile.write_text(CSV_CASES[name](raw.decode()))
-    run_hostile(["import", "csv", str(hostile), "--layout", "prism", "-o", "out/d.h5"], tmp_path)
-    run_hostile(["import", "csv", str(hostile), "--layout", str(tmp_path / "layout.json"), "-o", "o.h5"], tmp_path)
+    templates = [
+        ["import", "csv", "{X}", "--layout", "prism", "-o", "out/d.h5"],
+        ["import", "csv", "{X}", "--layout", "{layout.json}", "-o", "o.h5"],
+    ]
+    for template in _templates(templates, list(CSV_CASES).index(name), mode):
+        run_hostile(_argv(template, tmp_path, str(hostile)), tmp_path)
 
 
 def _tek(old, new, count=1):
@@ -942,7 +965,7 @@ TEK_CASES = {  # (unknown header keys are ignored, as Tekscan versions add their
     "raw_sum_wrong": _tek("Raw Sum=,,", "Raw Sum=,,1", 1),
     "frame_line_garbage": _tek("Frame 2,", "Frme two,"),
     "no_end_marker_and_last_frame_cut": lambda t: t.rstrip().removesuffix("@@").rstrip().rsplit("\n", 1)[0],
-    "unicode_header": _tek("SENSOR_TYPE 6900", "SENSOR_TYPE \u4e2d\u6587\u00e9" * 2000),
+    "unicode_header": _tek("SENSOR_TYPE 6900", "SENSOR_TYPE " + "\u4e2d\u6587\u00e9" * 2000),
     "nul_in_header": _tek("SENSOR_TYPE 6900", "SENSOR_TYPE 69\x0000"),
 }
 

@@ -54,7 +54,6 @@ __all__ = [
 ]
 
 
-
 def robots_dir() -> Path:
     """The folder with the robot TOML files (:func:`pbd.resources.robots_dir`)."""
     return _robots_dir()

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from pbd._io import read_json
-from pbd.errors import LayoutError, ModelFormatError, SegmentationError
+from pbd.errors import LayoutError, ModelFormatError, SegmentationError, shorten
 from pbd.primitives import PrimitiveSequence
 from pbd.segmentation.em import EM_SCHEMA, EMSegmenter
 
@@ -45,7 +45,9 @@ def load_model(path: str | os.PathLike[str]) -> Any:
         from pbd.segmentation.tactile import TactilePrimitiveClassifier
 
         return TactilePrimitiveClassifier.load(p)
-    raise ModelFormatError(f"{p}: schema {schema!r} is not a segmentation model; expected one of {list(MODEL_SCHEMAS)}")
+    raise ModelFormatError(
+        f"{p}: schema {shorten(schema)} is not a segmentation model; expected one of {list(MODEL_SCHEMAS)}"
+    )
 
 
 def _model_method(model: Any) -> str:

@@ -136,17 +136,33 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ validation
     def _check_params(self) -> None:
-        if not (isinstance(self.window, int | float) and np.isfinite(self.window) and self.window > 0):
-            raise SegmentationError(f"window must be a positive duration [s], got {self.window!r}")
+        if not (
+            isinstance(self.window, int | float)
+            and not isinstance(self.window, bool)
+            and np.isfinite(self.window)
+            and self.window > 0
+        ):
+            raise SegmentationError(f"window must be a positive duration [s], got {shorten(self.window)}")
         _check_thresholds(self.thresholds)
-        if not (isinstance(self.alpha, int | float) and np.isfinite(self.alpha) and self.alpha > 0):
+        if not (
+            isinstance(self.alpha, int | float)
+            and not isinstance(self.alpha, bool)
+            and np.isfinite(self.alpha)
+            and self.alpha > 0
+        ):
             raise SegmentationError(
-                f"alpha (Laplace smoothing) must be > 0 so that unseen levels keep a probability, got {self.alpha!r}"
+                "alpha (Laplace smoothing) must be > 0 so that unseen levels keep a probability, "
+                f"got {shorten(self.alpha)}"
             )
-        if self.smoothing not in _SMOOTHING:
-            raise SegmentationError(f"smoothing must be one of {list(_SMOOTHING)}, got {self.smoothing!r}")
-        if not (isinstance(self.dwell, int | float) and np.isfinite(self.dwell) and self.dwell > 0):
-            raise SegmentationError(f"dwell must be a positive duration [s], got {self.dwell!r}")
+        if not isinstance(self.smoothing, str) or self.smoothing not in _SMOOTHING:
+            raise SegmentationError(f"smoothing must be one of {list(_SMOOTHING)}, got {shorten(self.smoothing)}")
+        if not (
+            isinstance(self.dwell, int | float)
+            and not isinstance(self.dwell, bool)
+            and np.isfinite(self.dwell)
+            and self.dwell > 0
+        ):
+            raise SegmentationError(f"dwell must be a positive duration [s], got {shorten(self.dwell)}")
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "feature_log_prob_"):

@@ -96,9 +96,7 @@ def synthesize(task: str, seed: int = 0, **kw: Any) -> DemoLog:
     if scale is not None and not (isinstance(scale, numbers.Real) and math.isfinite(scale) and scale > 0):
         raise ConfigError(f"synth task {task!r}: duration_scale must be a finite number > 0, got {scale!r}")
     if scale is not None and scale > MAX_DURATION_SCALE:
-        raise ConfigError(
-            f"synth task {task!r}: duration_scale must be at most {MAX_DURATION_SCALE:g}, got {scale!r}"
-        )
+        raise ConfigError(f"synth task {task!r}: duration_scale must be at most {MAX_DURATION_SCALE:g}, got {scale!r}")
     for key in ("repeats", "n_cycles"):
         value = kw.get(key)
         if value is not None and not (

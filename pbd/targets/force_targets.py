@@ -51,6 +51,25 @@ def weight_wrench(mass: float, rotation: ArrayLike, gravity: float = 9.81) -> ND
     return out
 
 
+_TARGETS_KEYS = {"schema", "robot", "object", "mu", "lam", "torque_origin", "params", "primitives"}
+_PRIMITIVE_TARGET_KEYS = {
+    "primitive",
+    "kind",
+    "fingertips",
+    "fingers",
+    "active",
+    "sensors",
+    "points",
+    "normals",
+    "forces",
+    "wrench",
+    "cfi_target",
+    "cfi_achieved",
+    "cfi_rel_error",
+    "cfi_normal",
+    "posture",
+    "extra",
+}
 MAX_FORCE = 1e4
 """Largest fingertip force a targets file may hold [N] (a robot hand's are a few tens of newtons)."""
 
@@ -146,6 +165,11 @@ class PrimitiveTargets:
         if not isinstance(d, dict) or "primitive" not in d:
             raise ModelFormatError(
                 f"{where}: expected an object with key 'primitive' (and fingertips, forces, ...), got {shorten(d)}"
+            )
+        unknown = sorted(set(d) - _PRIMITIVE_TARGET_KEYS)
+        if unknown:
+            raise ModelFormatError(
+                f"{where}: unknown key(s) {shorten(unknown)}; valid keys are {sorted(_PRIMITIVE_TARGET_KEYS)}"
             )
         pid = _fields.integer(d["primitive"], where, "primitive")
         kind = d.get("kind", "contact")
@@ -262,6 +286,11 @@ class ForceTargets:
             raise ModelFormatError(f"{where}: expected a JSON object with schema {TARGETS_SCHEMA!r}, got {shorten(d)}")
         if d.get("schema") != TARGETS_SCHEMA:
             raise ModelFormatError(f"{where}: schema {shorten(d.get('schema'))} is not {TARGETS_SCHEMA!r}")
+        unknown = sorted(set(d) - _TARGETS_KEYS)
+        if unknown:
+            raise ModelFormatError(
+                f"{where}: unknown key(s) {shorten(unknown)}; valid keys are {sorted(_TARGETS_KEYS)}"
+            )
         for key in ("robot", "object", "mu", "primitives"):
             if key not in d:
                 raise ModelFormatError(f"{where}: missing key {key!r}")
