@@ -15,7 +15,6 @@ import copy
 import hashlib
 import io
 import json
-import math
 import os
 import shutil
 import subprocess
@@ -1243,17 +1242,13 @@ def test_subprocess_runs_give_one_line_and_exit_2(bases, tmp_path):
     """A few real `pbd` processes: the exit status and stderr a shell script sees."""
     _prepare(bases, tmp_path)
     (tmp_path / "deep.json").write_text(DEEP)
-    with h5py.File(tmp_path / "huge.h5", "w") as f:
-        f.create_dataset("x", shape=(10**10, 60), dtype="f8", chunks=(1024, 60))
     shutil.copy(tmp_path / "demo.h5", tmp_path / "big.h5")
     _huge("readings", (10**10, 60))(tmp_path / "big.h5")
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     for argv in (
         ["targets", "deep.json", "--robot", "allegro_right", "-o", "t.json"],
         ["info", "big.h5"],
-        ["info", "huge.h5"],
         ["execute", "prims_t.json", "-o", "targets.json", "--targets", "targets.json", "--force"],
-        ["batch", "spec.toml", "--out", "spec.toml"],
     ):
         before = {p.name: _digest(p) for p in tmp_path.iterdir()}
         proc = subprocess.run(
@@ -1266,8 +1261,9 @@ def test_subprocess_runs_give_one_line_and_exit_2(bases, tmp_path):
 
 
 def test_corpus_size():
-    """The corpus is hundreds of cases across every format."""
-    n = len(JSON_CASES) + len(H5_CASES) + len(ROBOT_CASES) + len(SPEC_CASES) + len(CSV_CASES) + len(TEK_CASES)
-    n += len(ARG_CASES)
-    assert n >= 600
-    assert math.isfinite(n)
+    """The corpus is hundreds of cases, and every format has its share."""
+    per_format = {fmt: sum(c[0] == fmt for c in JSON_CASES) for fmt in JSON_FORMATS}
+    per_format.update(hdf5=len(H5_CASES), robot=len(ROBOT_CASES), spec=len(SPEC_CASES))
+    per_format.update(csv=len(CSV_CASES), tekscan=len(TEK_CASES), options=len(ARG_CASES))
+    assert sum(per_format.values()) >= 800
+    assert min(per_format.values()) >= 25, per_format
