@@ -270,3 +270,26 @@ def test_spec_seed_must_be_a_valid_random_state(tmp_path):
     path.write_text(path.read_text().replace("seed = 3", "seed = -1"))
     with pytest.raises(ConfigError, match=r"seed must be an integer in \[0, 2\*\*32 - 1\], got -1"):
         load_spec(path)
+
+
+def test_a_spec_never_imports_the_module_it_names(tmp_path, monkeypatch):
+    """Issue 12: `runner = "module:function"` imported any module; only registered runners are accepted."""
+    (tmp_path / "evil_runner.py").write_text(
+        "import pathlib\npathlib.Path(__file__).with_name('imported.marker').write_text('ran')\ndef run(*a, **k):\n"
+        "    return {}\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for runner in ("evil_runner:run", "os:system", "pipeline_x"):
+        path = _spec(tmp_path, n_logs=1, runner=runner)
+        with pytest.raises(ConfigError, match=r"is not a registered runner; known runners: .*'pipeline'"):
+            load_spec(path)
+    assert not (tmp_path / "imported.marker").exists()
+    # registered by the person running the batch (environment or Python), the same name is accepted
+    monkeypatch.setenv("PBD_BATCH_RUNNERS", "echo=batch_runners:echo,evil=evil_runner:run")
+    assert load_spec(_spec(tmp_path, n_logs=1, runner="evil")).runner == "evil_runner:run"
+    assert not (tmp_path / "imported.marker").exists()  # registering is not importing
+    from pbd.batch import known_runners, register_runner
+
+    register_runner("mine", "batch_runners:echo")
+    assert known_runners()["mine"] == "batch_runners:echo"
+    assert load_spec(_spec(tmp_path, n_logs=1, runner="mine")).runner == "batch_runners:echo"
