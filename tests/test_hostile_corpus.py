@@ -320,7 +320,7 @@ MODEL_FIELDS = {
     "gmm.covariance_type": ["full-ish", 3, None],
     "transmat": ["x", [[1.0]], [[NAN, NAN], [NAN, NAN]], [[-1.0, 2.0], [0.5, 0.5]], None],
     "noncontact_id": ["0", 5, -1, 1.5],
-    "layout": [*NOT_DICT, {"name": "x"}],
+    "layout": [*NOT_DICT, {"name": 5}, {"radius": -1.0}],
 }
 TACTILE_FIELDS = {
     "schema": "schema",
