@@ -293,3 +293,25 @@ def test_a_spec_never_imports_the_module_it_names(tmp_path, monkeypatch):
     register_runner("mine", "batch_runners:echo")
     assert known_runners()["mine"] == "batch_runners:echo"
     assert load_spec(_spec(tmp_path, n_logs=1, runner="mine")).runner == "batch_runners:echo"
+
+
+@pytest.mark.slow
+def test_kill_9_of_a_ray_batch_leaves_no_worker_alive(tmp_path):
+    """Ray's local instance shares the coordinator's fate: its workers (and raylet) end with it."""
+    pytest.importorskip("ray")
+    path = _spec(tmp_path, n_logs=6, body='[sweep]\nrobot = ["a"]\n[sweep.controller]\nsleep = [1.0]\n')
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "pbd.cli", "batch", str(path), "--out", str(out), "--engine", "ray"]
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    proc = subprocess.Popen([*cmd, "--workers", "2", "--quiet"], start_new_session=True, **quiet)
+    deadline = time.time() + 240
+    while time.time() < deadline and len(_calls(tmp_path)) < 2:
+        time.sleep(0.1)
+    workers = {int(line.split()[-1]) for line in _calls(tmp_path)}
+    assert workers
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    t0 = time.time()
+    while time.time() - t0 < 30 and any(_alive(pid) for pid in workers):
+        time.sleep(0.2)
+    assert not [pid for pid in workers if _alive(pid)], "Ray workers outlived the killed coordinator"
