@@ -63,7 +63,7 @@ def cli_reference() -> str:
             "# CLI reference",
             "",
             "Generated from the parsers (`python -c 'from pbd.cli import cli_reference; "
-            'print(cli_reference(), end="")\' > docs/cli.md`); `tests/test_cli_reference.py` checks it is current.',
+            "print(cli_reference(), end=\"\")' > docs/cli.md`); `tests/test_cli_reference.py` checks it is current.",
             "",
             "```",
             root.format_help().rstrip(),

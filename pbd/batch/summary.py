@@ -72,11 +72,8 @@ def aggregate(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         def vals(key: str, rows_: list[dict[str, Any]] = done) -> list[float]:
             return [v for v in (_num(r.get(key)) for r in rows_) if v is not None]
 
-        fr, ag, cf, so = (
-            vals("force_rms_rel_steady"),
-            vals("roundtrip_agreement"),
-            vals("cfi_rel_error_max"),
-            vals("same_order"),
+        fr, ag, cf, so = vals("force_rms_rel_steady"), vals("roundtrip_agreement"), vals("cfi_rel_error_max"), vals(
+            "same_order"
         )
         out.append(
             {

@@ -191,9 +191,8 @@ def handle_angle(rotation: ArrayLike, centre: ArrayLike, avoid: ArrayLike) -> fl
     return best
 
 
-def support_feet(
-    mug: MugGeometry, rotation: ArrayLike, *, cradle_angle: float = math.radians(40.0)
-) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+def support_feet(mug: MugGeometry, rotation: ArrayLike, *, cradle_angle: float = math.radians(40.0)
+                 ) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
     """Where the mug rests: ``(point, direction)`` pairs in the mug frame.
 
     ``point`` (3,) [m] is a contact point on the mug's surface, ``direction`` (3,) the unit
@@ -291,13 +290,8 @@ def add_mug(
     rest = dict(contact, solref=list(support_solref), friction=[support_friction, *friction[1:]])
     colour = [0.86, 0.87, 0.9, 1.0]
     geoms = ["object_mug"]
-    body.add_geom(
-        name="object_mug",
-        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[mug.radius, 0.5 * mug.height, 0.0],
-        rgba=colour,
-        **contact,
-    )
+    body.add_geom(name="object_mug", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                  size=[mug.radius, 0.5 * mug.height, 0.0], rgba=colour, **contact)
     if handle is not None:
         u = np.array([math.cos(handle), math.sin(handle), 0.0])
         half = 0.5 * mug.handle_span
@@ -311,58 +305,29 @@ def add_mug(
             a = np.array([ra * u[0], ra * u[1], za])
             b = np.array([rb * u[0], rb * u[1], zb])
             name = f"object_handle{k}"
-            body.add_geom(
-                name=name,
-                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                fromto=[*a, *b],
-                size=[mug.handle_radius, 0.0, 0.0],
-                rgba=colour,
-                **contact,
-            )
+            body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[*a, *b],
+                          size=[mug.handle_radius, 0.0, 0.0], rgba=colour, **contact)
             geoms.append(name)
     feet = support_feet(mug, rot) if (support and fixture == "free") else []
     if feet:
         sup = spec.worldbody.add_body(name=MUG_SUPPORT_BODY, pos=[0.0, 0.0, 0.0])
         for k, (p, n) in enumerate(feet):
             centre = p - _FOOT_RADIUS * n  # flush with the surface: touches the pad tangent at p
-            body.add_geom(
-                name=f"object_foot{k}",
-                type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                size=[_FOOT_RADIUS, 0, 0],
-                pos=list(centre),
-                contype=_SUPPORT_BIT,
-                conaffinity=_SUPPORT_BIT,
-                group=3,
-                rgba=[0.3, 0.3, 0.3, 0.0],
-                **rest,
-            )
+            body.add_geom(name=f"object_foot{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[_FOOT_RADIUS, 0, 0],
+                          pos=list(centre), contype=_SUPPORT_BIT, conaffinity=_SUPPORT_BIT, group=3,
+                          rgba=[0.3, 0.3, 0.3, 0.0], **rest)
             pw = rot @ p + pos
             nw = rot @ n
             pad_c = pw + 0.5 * _PAD_THICKNESS * nw
-            sup.add_geom(
-                name=f"mug_support_pad{k}",
-                type=mujoco.mjtGeom.mjGEOM_BOX,
-                pos=list(pad_c),
-                quat=_quat_z_to(nw),
-                size=[0.006, 0.006, 0.5 * _PAD_THICKNESS],
-                contype=_SUPPORT_BIT,
-                conaffinity=_SUPPORT_BIT,
-                rgba=[0.45, 0.35, 0.25, 1.0],
-                **rest,
-            )
+            sup.add_geom(name=f"mug_support_pad{k}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(pad_c),
+                         quat=_quat_z_to(nw), size=[0.006, 0.006, 0.5 * _PAD_THICKNESS],
+                         contype=_SUPPORT_BIT, conaffinity=_SUPPORT_BIT, rgba=[0.45, 0.35, 0.25, 1.0], **rest)
             if floor_z is not None and pad_c[2] - floor_z > 0.01:  # a post down to the floor (drawn only)
                 top = pad_c + 0.5 * _PAD_THICKNESS * nw
-                sup.add_geom(
-                    name=f"mug_support_post{k}",
-                    type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                    fromto=[top[0], top[1], top[2] - 0.002, top[0], top[1], floor_z],
-                    size=[0.003, 0.0, 0.0],
-                    contype=0,
-                    conaffinity=0,
-                    density=0.0,
-                    rgba=[0.45, 0.35, 0.25, 1.0],
-                    group=1,
-                )
+                sup.add_geom(name=f"mug_support_post{k}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                             fromto=[top[0], top[1], top[2] - 0.002, top[0], top[1], floor_z],
+                             size=[0.003, 0.0, 0.0], contype=0, conaffinity=0, density=0.0,
+                             rgba=[0.45, 0.35, 0.25, 1.0], group=1)
             geoms.append(f"object_foot{k}")
     return ObjectReplica(body=OBJECT_BODY, joint=joint_name, geoms=tuple(geoms), pad_sites=(), pad_sensors=())
 

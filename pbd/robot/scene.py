@@ -442,15 +442,8 @@ def _add_world(spec: mujoco.MjSpec, hand: HandModel, floor: bool) -> None:
     spec.visual.global_.offheight = 960
 
 
-def _add_glove_mug(
-    spec: mujoco.MjSpec,
-    hand: HandModel,
-    layout: SensorLayout,
-    fixture: str,
-    hinge_damping: float,
-    settings: ContactSettings,
-    floor: bool,
-) -> ObjectReplica:
+def _add_glove_mug(spec: mujoco.MjSpec, hand: HandModel, layout: SensorLayout, fixture: str,
+                   hinge_damping: float, settings: ContactSettings, floor: bool) -> ObjectReplica:
     """The mug of the glove tasks (:mod:`pbd.robot.mug`), handle away from the fingertips and palm."""
     cfg = hand.config
     quat = rpy_to_quat(cfg.object_rpy)
