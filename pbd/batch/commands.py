@@ -10,19 +10,16 @@ from pbd.batch.run import run_batch
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
-    res = run_batch(
-        args.spec, args.out, engine=args.engine, workers=args.workers, address=args.address, progress=not args.quiet
-    )
+    res = run_batch(args.spec, args.out, engine=args.engine, workers=args.workers, address=args.address,
+                    progress=not args.quiet)
     print(f"{res.out_dir}: {res.ran} run now ({res.failed} failed), {res.skipped} done before")
     for a in res.aggregate:
         fr = a.get("force_rms_rel_steady_mean", "")
         ag = a.get("roundtrip_agreement_mean", "")
         fr_s = f"{fr:.4f}" if isinstance(fr, float) else "-"
         ag_s = f"{ag:.3f}" if isinstance(ag, float) else "-"
-        print(
-            f"  robot={a['robot'] or '-'} method={a['method'] or '-'}: {a['done']}/{a['items']} done, "
-            f"force_rms_rel_steady mean {fr_s}, roundtrip_agreement mean {ag_s}"
-        )
+        print(f"  robot={a['robot'] or '-'} method={a['method'] or '-'}: {a['done']}/{a['items']} done, "
+              f"force_rms_rel_steady mean {fr_s}, roundtrip_agreement mean {ag_s}")
     print(f"summary: {res.out_dir / 'summary.csv'}  aggregate: {res.out_dir / 'aggregate.csv'}")
     return 1 if res.failed else 0
 
