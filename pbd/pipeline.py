@@ -7,8 +7,9 @@
       model.json           the segmenter fitted on the demo (its own schema)
       targets.json         the force targets alone (pbd.targets/1)
       exec.h5              the execution log (pbd.demo/1, same layout and rate as the demo)
-      report/report.json   evaluation (pbd.report/1) + report.md + figures
+      report/report.json   evaluation (pbd.report/2) + report.md + figures
       exec.mp4             with video=True
+      exec.rrd             with rrd=True: rerun recording of the execution (pbd.viz, extra pbd[viz])
 
 It is also the unit of work of the batch engine: a pure function of its arguments (``seed`` fixes
 the segmenter's initialisation), returning the report's summary with the paths written.
@@ -83,8 +84,8 @@ def check_execution_length(duration: float, *, time_scale: float, control_rate: 
         )
 
 
-def _check_outputs(out: Path, overwrite: bool, video: bool) -> None:
-    names = list(OUTPUT_FILES) + (["exec.mp4"] if video else [])
+def _check_outputs(out: Path, overwrite: bool, video: bool, rrd: bool = False) -> None:
+    names = list(OUTPUT_FILES) + (["exec.mp4"] if video else []) + (["exec.rrd"] if rrd else [])
     for name in names:
         check_output_path(out / name, overwrite=overwrite)
 
@@ -107,6 +108,8 @@ def run_pipeline(
     time_scale: float = 1.0,
     control_rate: float = 1000.0,
     targets_params: dict[str, Any] | None = None,
+    rrd: bool = False,
+    held_object: str | None = None,
 ) -> dict[str, Any]:
     """Segment a demo, map its primitives to force targets, execute them, evaluate; write all to ``out_dir``.
 
@@ -139,6 +142,11 @@ def run_pipeline(
     time_scale, control_rate : see :func:`pbd.execution.execute`.
     targets_params : dict, optional
         Keyword arguments of :func:`pbd.targets.make_targets`.
+    rrd : bool
+        Also write ``exec.rrd``, a rerun recording of the execution (:func:`pbd.viz.write_recording`).
+    held_object : str, optional
+        What a glove demo's hand held (hand-mounted sensors; default the layout's ``object.held``,
+        else "mug"); see :class:`pbd.targets.demo_setup.DemoSetup`.
 
     Returns
     -------
@@ -149,34 +157,33 @@ def run_pipeline(
     from pbd.evaluation import evaluate, write_report
     from pbd.execution import execute
     from pbd.robot import load_hand
-    from pbd.robot.mug import is_glove_layout
     from pbd.robot.scene import build_scene
     from pbd.segmentation import segment
-    from pbd.targets import make_targets
-    from pbd.targets.glove import glove_fixture, glove_params, glove_targets, glove_timing
+    from pbd.targets.demo_setup import DemoSetup
 
     wall0 = time.perf_counter()
     check_execution_args(time_scale=time_scale, control_rate=control_rate, hinge_damping=hinge_damping)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"{out}: exists and is not a folder; give a folder for the outputs")
-    _check_outputs(out, overwrite, video)
+    _check_outputs(out, overwrite, video, rrd)
+    if rrd:  # the extra's error before the run, not after it
+        from pbd.viz._rerun import import_rerun
+
+        import_rerun()
     demo_file = Path(demo_path) if demo_path is not None else default_demo()
     demo = logs.load(demo_file)
     check_execution_length(demo.duration, time_scale=time_scale, control_rate=control_rate, where=str(demo_file))
     if method == "tactile" and model is None:
         raise ConfigError("method 'tactile' needs a trained classifier: pass model=<path> (--model)")
 
+    setup = DemoSetup.of(demo.layout, held=held_object)  # where the sensors were, what was held
     sequence, fitted = segment(demo, method=method, k=k, model=model, random_state=seed)
     if not sequence.source:
         sequence.source = str(demo_file)
     hand = load_hand(robot)
-    if is_glove_layout(demo.layout):  # sensors on the hand: the mug, targets on the robot's force scale
-        targets = glove_targets(sequence, hand, **glove_params(targets_params))
-        fixture = glove_fixture(fixture, FIXTURE)
-    else:
-        # the targets leave to the fixture what it reacts (the hinge: everything but the axial torque)
-        targets = make_targets(sequence, hand, **{"fixture": fixture, **(targets_params or {})})
+    fixture = setup.fixture(fixture, FIXTURE)
+    targets = setup.make_targets(sequence, hand, fixture=fixture, params=targets_params)
     sequence.targets = targets.to_dict()
 
     out.mkdir(parents=True, exist_ok=True)
@@ -185,7 +192,7 @@ def run_pipeline(
     paths["model"] = Path(fitted.save(out / "model.json", overwrite=overwrite) or out / "model.json")
     paths["targets"] = targets.save(out / "targets.json", overwrite=overwrite)
 
-    scene = build_scene(hand, demo.layout, fixture=fixture, hinge_damping=hinge_damping)
+    scene = build_scene(hand, demo.layout, fixture=fixture, hinge_damping=hinge_damping, shape=setup.scene_shape())
     exec_log = execute(
         sequence,
         targets,
@@ -194,7 +201,7 @@ def run_pipeline(
         control_rate=control_rate,
         progress=progress,
         controller_params=controller_params,
-        timing=glove_timing() if is_glove_layout(demo.layout) else None,
+        timing=setup.timing(),
     )
     interrupted = bool(exec_log.meta.get("interrupted"))
     exec_log.meta["demo"] = str(demo_file)
@@ -211,6 +218,12 @@ def run_pipeline(
             exec_log, out / "exec.mp4", scene=scene, overwrite=overwrite, progress=progress
         )
         extra_figures["video"] = "../exec.mp4"
+    if rrd:
+        from pbd.viz import write_recording
+
+        paths["rrd"] = write_recording(
+            exec_log, out / "exec.rrd", primitives=sequence, overwrite=overwrite, source=str(paths["execution"])
+        ).path
     report = evaluate(
         exec_log,
         sequence,
@@ -224,6 +237,7 @@ def run_pipeline(
             "robot": hand.name,
             "fixture": fixture,
             "hinge_damping": hinge_damping,
+            **setup.describe(),
             "method": method,
             "k": k,
             "seed": seed,

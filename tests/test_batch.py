@@ -25,7 +25,8 @@ def _runner_on_path(monkeypatch, tmp_path):
     markers = tmp_path / "markers"
     markers.mkdir()
     monkeypatch.setenv("PBD_TEST_MARKERS", str(markers))
-    monkeypatch.setenv("PBD_BATCH_RUNNERS", "echo=batch_runners:echo")  # a spec names registered runners only
+    # a spec names registered runners only
+    monkeypatch.setenv("PBD_BATCH_RUNNERS", "echo=batch_runners:echo,report_writer=batch_runners:report_writer")
 
 
 def _spec(tmp_path, n_logs=5, body='[sweep]\nrobot = ["a", "b"]\nk = [2]\n', runner="echo"):
@@ -89,7 +90,7 @@ def test_local_engine_records_failures_and_resumes(tmp_path):
     failed = [r for r in rows if r["status"] == "failed"]
     assert len(failed) == 5 and all("k=99 is not a valid" in r["error"] for r in failed)
     done = [r for r in rows if r["status"] == "done"]
-    assert {r["k"] for r in done} == {"2"} and all(r["report_status"] == "pass" for r in done)
+    assert {r["k"] for r in done} == {"2"} and all(r["report_status"] == "PASS" for r in done)
     assert float(done[0]["force_rms_rel_steady"]) == pytest.approx(0.021)
     assert list(rows[0])[:5] == ["item", "status", "error", "input", "robot"]
     # rerun: the 5 done items are skipped, only the 5 failed ones are retried
@@ -315,3 +316,25 @@ def test_kill_9_of_a_ray_batch_leaves_no_worker_alive(tmp_path):
     while time.time() - t0 < 30 and any(_alive(pid) for pid in workers):
         time.sleep(0.2)
     assert not [pid for pid in workers if _alive(pid)], "Ray workers outlived the killed coordinator"
+def test_items_point_at_their_final_folder_and_report_pass_or_fail(tmp_path):
+    path = _spec(tmp_path, n_logs=2, body="[sweep]\nk = [2, 3]\n", runner="batch_runners:report_writer")
+    out = tmp_path / "out"
+    res = run_batch(path, out, workers=1, progress=False)
+    assert (res.ran, res.failed) == (4, 0)
+    spec = load_spec(path)
+    for it in spec.items:
+        final = (out / "items" / it.item).resolve()
+        rec = read_status(out, it.item)
+        for p in rec["summary"]["paths"].values():  # every path names the final folder, and exists
+            assert Path(p).resolve().parent in (final / "run", final / "run" / "report") and Path(p).exists()
+        report = json.loads((final / "run" / "report" / "report.json").read_text())
+        assert Path(report["inputs"]["execution"]).resolve() == final / "run" / "exec.h5"
+        assert Path(report["inputs"]["demo"]).resolve() == Path(it.input).resolve()  # inputs untouched
+        md = (final / "run" / "report" / "report.md").read_text()
+        assert ".tmp-" not in md and str(final / "run" / "exec.h5") in md
+        assert rec["report_status"] == ("FAIL" if it.params["k"] == 3 else "PASS")
+    rows = _read_csv(out / "summary.csv")
+    assert sorted(r["report_status"] for r in rows) == ["FAIL", "FAIL", "PASS", "PASS"]
+    assert sorted(float(r["force_rms_rel_target"]) for r in rows) == [0.02, 0.02, 0.03, 0.03]
+    agg = _read_csv(out / "aggregate.csv")
+    assert agg[0]["passed"] == "2"

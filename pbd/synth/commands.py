@@ -1,4 +1,5 @@
-"""``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N]``, ``pbd synth --list``."""
+"""``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N] [--layout L.json] [--rate HZ]``,
+``pbd synth --list``."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import math
 from typing import Any
 
 from pbd._command_io import command_io
+from pbd.cli_args import integer, number, seed
 from pbd.errors import ConfigError
 
 __all__ = ["register"]
@@ -21,22 +23,36 @@ def register(subparsers: Any) -> None:
         "ground-truth labels. The same task and seed give a byte-identical file.",
     )
     p.add_argument("task", nargs="?", metavar="TASK", help="task name (see --list)")
-    p.add_argument("--seed", type=int, default=0, help="subject/session seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="subject/session seed (default 0)")
     p.add_argument("-o", "--output", metavar="OUT.h5", help="output log (HDF5, pbd.demo/1)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output")
     p.add_argument(
         "--duration-scale",
-        type=float,
+        type=number(0, low_open=True),
         default=None,
         metavar="X",
         help="multiply every phase duration by X (prism tasks: screw, writing)",
     )
     p.add_argument(
         "--repeats",
-        type=int,
+        type=integer(1),
         default=None,
         metavar="N",
         help="perform the protocol's rotations N times (screw; e.g. 80 for a one-hour benchmark log)",
+    )
+    p.add_argument(
+        "--layout",
+        metavar="L.json",
+        default=None,
+        help="instrumented object of your own (pbd.layout/1 JSON; screw, writing): the grasps are placed on "
+        "its object (its 'object' entry, else inferred from the pads)",
+    )
+    p.add_argument(
+        "--rate",
+        type=number(0, 100000, low_open=True),
+        default=None,
+        metavar="HZ",
+        help="sampling rate [Hz] (screw, writing; default 33)",
     )
     p.add_argument("--list", action="store_true", help="list the tasks and exit")
     p.set_defaults(func=command_io(run, outputs=("output",)))
@@ -61,6 +77,12 @@ def run(args: argparse.Namespace) -> int:
         kw["duration_scale"] = args.duration_scale
     if args.repeats is not None:
         kw["repeats"] = args.repeats
+    if args.layout is not None:
+        from pbd.sensing import SensorLayout
+
+        kw["layout"] = SensorLayout.load_json(args.layout)
+    if args.rate is not None:
+        kw["rate"] = args.rate
     from pbd._io import check_output_path
     from pbd.logs import save
 
