@@ -113,7 +113,9 @@ def test_info_imports_only_the_logs_commands():
         "with contextlib.redirect_stdout(io.StringIO()):\n    assert main(['info', 'demos/screw.h5']) == 0"
     )
     assert "pbd.logs.commands" in mods
-    assert not {m for _, (m, _) in COMMANDS.items() if m != "pbd.logs.commands"} & mods
+    # pbd.lerobot.commands registers `import lerobot` under `import` (light: pyarrow loads in its handler)
+    logs_side = {"pbd.logs.commands", "pbd.lerobot.commands"}
+    assert not {m for _, (m, _) in COMMANDS.items() if m not in logs_side} & mods
     assert not {"mujoco", "pinocchio", "matplotlib", "scipy", "sklearn", "hmmlearn"} & mods
 
 
