@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pbd._command_io import OutDir, command_io
 from pbd.errors import ConfigError
 
 __all__ = ["register", "register_import"]
@@ -122,7 +123,11 @@ def register_import(import_subparsers: argparse._SubParsersAction) -> None:  # t
     p.add_argument("--feature", metavar="KEY", help="the tactile feature (default: pbd's, or the only observation.*)")
     p.add_argument("-o", "--output", required=True, metavar="OUT_DIR", help="folder for the .h5 logs")
     p.add_argument("--force", action="store_true", help="overwrite existing logs in OUT_DIR")
-    p.set_defaults(func=_cmd_import_lerobot)
+    p.set_defaults(
+        func=command_io(
+            _cmd_import_lerobot, inputs=("dir",), out_dirs=(OutDir("output", ("*.h5",)),), positional=("dir",)
+        )
+    )
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -147,4 +152,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     p.add_argument("--no-video", action="store_true", help="do not add the MP4 beside a log as its video")
     p.add_argument("--force", action="store_true", help="replace an existing dataset in DIR")
-    p.set_defaults(func=_cmd_export_lerobot)
+    p.set_defaults(
+        func=command_io(
+            _cmd_export_lerobot, inputs=("logs",), out_dirs=(OutDir("dir", ("*",)),), positional=("dir", "logs")
+        )
+    )

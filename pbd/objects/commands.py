@@ -11,6 +11,8 @@ import argparse
 from collections import Counter
 from typing import Any
 
+from pbd._command_io import command_io
+
 __all__ = ["register"]
 
 
@@ -25,7 +27,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("source", metavar="LAYOUT.json|DEMO.h5", help="a pbd.layout/1 JSON file or a demo log")
     p.add_argument("-o", "--output", metavar="OUT.json", help="write the layout with its object entry filled in")
     p.add_argument("--force", action="store_true", help="overwrite an existing output")
-    p.set_defaults(func=run)
+    p.set_defaults(func=command_io(run, inputs=("source",), outputs=("output",), positional=("source",)))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pbd._command_io import Arg, command_io
 from pbd.cli_args import number
 
 __all__ = ["register"]
@@ -35,7 +36,14 @@ def register(subparsers: Any) -> None:
         help="largest rate [Hz] of 3-D frames (points, poses, arrows); time series keep every sample (default 30)",
     )
     p.add_argument("--force", action="store_true", help="overwrite an existing recording")
-    p.set_defaults(func=_view)
+    p.set_defaults(
+        func=command_io(
+            _view,
+            inputs=("log", "primitives"),
+            outputs=(Arg("rrd", lambda v, a: [Path(v) if v else Path(a.log).with_suffix(".rrd")]),),
+            positional=("log",),
+        )
+    )
 
 
 def _has_display() -> bool:
