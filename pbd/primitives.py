@@ -166,10 +166,6 @@ class Primitive:
                         f"{where}: {key}: expected a symmetric positive semi-definite 3 x 3 matrix "
                         f"(a second moment sum f f^T), got {shorten(d[key])}"
                     )
-        if d["kind"] == "contact":
-            missing = [k for k in ("cfi_mean", "force_moment", "torque_moment") if arrays[k] is None]
-            if missing:
-                raise ModelFormatError(f"{where}: a contact primitive needs {', '.join(missing)} (got null or nothing)")
         levels = _fields.mapping(d.get("region_levels"), where, "region_levels", optional=True)
         for region, level in levels.items():
             _fields.text(level, where, f"region_levels.{region}")

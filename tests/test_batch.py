@@ -289,8 +289,10 @@ def test_a_spec_never_imports_the_module_it_names(tmp_path, monkeypatch):
     monkeypatch.setenv("PBD_BATCH_RUNNERS", "echo=batch_runners:echo,evil=evil_runner:run")
     assert load_spec(_spec(tmp_path, n_logs=1, runner="evil")).runner == "evil_runner:run"
     assert not (tmp_path / "imported.marker").exists()  # registering is not importing
+    import pbd.batch.runners
     from pbd.batch import known_runners, register_runner
 
+    monkeypatch.setattr(pbd.batch.runners, "_REGISTERED", {})  # this test's registrations end with it
     register_runner("mine", "batch_runners:echo")
     assert known_runners()["mine"] == "batch_runners:echo"
     assert load_spec(_spec(tmp_path, n_logs=1, runner="mine")).runner == "batch_runners:echo"

@@ -34,7 +34,8 @@ def package_imports() -> dict[str, set[str]]:
 def test_objects_robot_targets_import_one_way() -> None:
     edges = package_imports()
     assert "targets" not in edges["robot"]  # the object's geometry is in objects/, not targets/
-    assert edges["objects"] <= {"errors", "sensing", "_io", "logs"}  # no simulator, no robot, no planner
+    # no simulator, no robot, no planner (_command_io: the CLI's input/output guard of `pbd object`)
+    assert edges["objects"] <= {"errors", "sensing", "_io", "logs", "_command_io"}
     assert "objects" not in edges["sensing"]
     assert "robot" not in edges["objects"] and "objects" in edges["robot"] and "objects" in edges["targets"]
     # (execution <-> robot / targets / pipeline are issue 16's, outside this object package's concern)

@@ -246,7 +246,7 @@ def test_noncontact_threshold_option_for_pads_with_offsets(screw_log, tmp_path, 
     assert [q.kind for q in PrimitiveSequence.load(out).primitives] == ["noncontact", "contact"]
     capsys.readouterr()
     line = _one_error_line(capsys, ["segment", p, "-o", out, "--force", "--noncontact-threshold", "0"])
-    assert "--noncontact-threshold must be a positive force" in line
+    assert "--noncontact-threshold: expected a finite number > 0" in line
 
 
 def test_seed_out_of_range_is_a_segmentation_error(screw_log, tmp_path, capsys) -> None:

@@ -52,7 +52,7 @@ def test_targets_command_writes_targets_and_embedded_copy(sequence_file, tmp_pat
     [
         (["--robot", "nope", "-o", "x.json"], "unknown robot"),
         (["--robot", "allegro_right"], "--output"),
-        (["--robot", "allegro_right", "-o", "x.json", "--wrench", "1,2"], "6 numbers"),
+        (["--robot", "allegro_right", "-o", "x.json", "--wrench", "1,2"], "6 comma-separated finite numbers"),
     ],
 )
 def test_targets_command_errors(sequence_file, tmp_path, capsys, extra, message, monkeypatch) -> None:

@@ -80,7 +80,8 @@ def _check_object(obj: Any, where: str) -> None:
         return
     if not isinstance(obj, dict):
         return  # reported by from_dict with the expected form
-    _fields.text(obj.get("kind"), where, "object.kind", error=LayoutError)
+    if "kind" in obj:
+        _fields.text(obj["kind"], where, "object.kind", error=LayoutError)
     for key, value in obj.items():
         if key in _POSITIVE_OBJECT_KEYS:
             _fields.number(value, where, f"object.{key}", error=LayoutError, positive=True)
