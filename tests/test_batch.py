@@ -318,6 +318,8 @@ def test_kill_9_of_a_ray_batch_leaves_no_worker_alive(tmp_path):
     while time.time() - t0 < 30 and any(_alive(pid) for pid in workers):
         time.sleep(0.2)
     assert not [pid for pid in workers if _alive(pid)], "Ray workers outlived the killed coordinator"
+
+
 def test_items_point_at_their_final_folder_and_report_pass_or_fail(tmp_path):
     path = _spec(tmp_path, n_logs=2, body="[sweep]\nk = [2, 3]\n", runner="batch_runners:report_writer")
     out = tmp_path / "out"
