@@ -6,10 +6,33 @@ import argparse
 import sys
 from typing import Any
 
+from pbd._command_io import ROBOT, Arg, OutDir, command_io
 from pbd.cli_args import number, seed
 from pbd.errors import shorten
 
 __all__ = ["register"]
+
+RUN_FILES = (
+    "primitives.json",
+    "model.json",
+    "targets.json",
+    "exec.h5",
+    "exec.mp4",
+    "exec.rrd",
+    "report/report.json",
+    "report/report.md",
+    "report/*.png",
+)
+"""What ``pbd run`` writes into --out (pbd.pipeline.OUTPUT_FILES, figures and the video)."""
+
+
+def _demo_files(value: Any, args: argparse.Namespace) -> list[Any]:
+    """DEMO, or the embedded screw demo it defaults to."""
+    if value:
+        return [value]
+    from pbd.resources import demos_dir
+
+    return [demos_dir() / "screw.h5"]
 
 
 def register(subparsers: Any) -> None:
@@ -46,7 +69,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--rrd", action="store_true", help="also write exec.rrd, a rerun recording (pbd view; pbd[viz])")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs in --out")
-    p.set_defaults(func=_run)
+    p.set_defaults(
+        func=command_io(
+            _run,
+            inputs=(Arg("demo", _demo_files), "model", ROBOT),
+            out_dirs=(OutDir("out", RUN_FILES, default="pbd_run"),),
+            positional=("demo",),
+        )
+    )
 
 
 def _k(value: str) -> int | str:

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
+from pbd._command_io import ROBOT, command_io
 from pbd.cli_args import integer, number, number_list, seed
 from pbd.errors import ConfigError, shorten
 
@@ -66,7 +68,11 @@ def register(sub: Any) -> None:
     p.add_argument("--max-steps", type=integer(0), default=3, help="pad moves a fingertip may make from its default")
     p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
-    p.set_defaults(func=run_targets)
+    p.set_defaults(
+        func=command_io(
+            run_targets, inputs=("primitives", ROBOT), outputs=("output", "embed"), positional=("primitives",)
+        )
+    )
 
 
 _WRENCH = number_list(6, names="fx,fy,fz,tx,ty,tz in N and N m", words=("weight", "zero"))
@@ -96,6 +102,17 @@ def run_targets(args: argparse.Namespace) -> int:
     from pbd.targets import make_targets
     from pbd.targets.glove import GLOVE_FIXTURE, GLOVE_WRENCH, glove_params, glove_targets
 
+    for option, value, ok in (
+        ("--mu", args.mu, math.isfinite(args.mu) and args.mu > 0),
+        ("--friction-margin", args.friction_margin, 0 < args.friction_margin <= 1),
+        ("--f-min", args.f_min, math.isfinite(args.f_min) and args.f_min >= 0),
+        ("--max-steps", args.max_steps, args.max_steps >= 0),
+    ):
+        if not ok:
+            valid = {"--friction-margin": "a number in (0, 1]", "--mu": "a positive number"}.get(
+                option, "a number >= 0"
+            )
+            raise ConfigError(f"{option} must be {valid}, got {value!r}")
     if not args.output and not args.embed:
         raise ConfigError("pbd targets: give -o/--output and/or --embed PATH (where to write the targets)")
     for out in (args.output, args.embed):

@@ -25,9 +25,11 @@ def _runner_on_path(monkeypatch, tmp_path):
     markers = tmp_path / "markers"
     markers.mkdir()
     monkeypatch.setenv("PBD_TEST_MARKERS", str(markers))
+    # a spec names registered runners only
+    monkeypatch.setenv("PBD_BATCH_RUNNERS", "echo=batch_runners:echo,report_writer=batch_runners:report_writer")
 
 
-def _spec(tmp_path, n_logs=5, body='[sweep]\nrobot = ["a", "b"]\nk = [2]\n', runner="batch_runners:echo"):
+def _spec(tmp_path, n_logs=5, body='[sweep]\nrobot = ["a", "b"]\nk = [2]\n', runner="echo"):
     logs = tmp_path / "logs"
     logs.mkdir(exist_ok=True)
     for i in range(n_logs):
@@ -126,6 +128,42 @@ def test_killed_batch_resumes_with_every_item_done_once(tmp_path):
     rows = _read_csv(out / "summary.csv")
     assert sorted(r["item"] for r in rows) == sorted(it.item for it in spec.items)
     assert not list((out / "items").glob(".*"))
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:  # a zombie waiting to be reaped is not running
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return True
+
+
+def test_kill_9_of_the_coordinator_leaves_no_worker_alive_and_resumes(tmp_path):
+    """Issue 12: `kill -9` of `pbd batch` (the coordinator only, not its group) must not orphan its workers."""
+    path = _spec(tmp_path, n_logs=8, body='[sweep]\nrobot = ["a"]\n[sweep.controller]\nsleep = [0.5]\n')
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "pbd.cli", "batch", str(path), "--out", str(out), "--workers", "2", "--quiet"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(_calls(tmp_path)) < 3:
+        time.sleep(0.05)
+    workers = {int(line.split()[-1]) for line in _calls(tmp_path)}
+    assert len(workers) == 2  # both pool workers took items
+    os.kill(proc.pid, signal.SIGKILL)  # the coordinator alone
+    proc.wait()
+    t0 = time.time()
+    while time.time() - t0 < 10 and any(_alive(pid) for pid in workers):
+        time.sleep(0.05)
+    assert not [pid for pid in workers if _alive(pid)], "pool workers outlived the killed coordinator"
+    res = run_batch(path, out, workers=2, progress=False)
+    assert res.failed == 0 and res.skipped + res.ran == 8
+    assert all(read_status(out, it.item)["status"] == "done" for it in load_spec(path).items)
 
 
 def _comparable(path):
@@ -233,6 +271,53 @@ def test_spec_seed_must_be_a_valid_random_state(tmp_path):
     path.write_text(path.read_text().replace("seed = 3", "seed = -1"))
     with pytest.raises(ConfigError, match=r"seed must be an integer in \[0, 2\*\*32 - 1\], got -1"):
         load_spec(path)
+
+
+def test_a_spec_never_imports_the_module_it_names(tmp_path, monkeypatch):
+    """Issue 12: `runner = "module:function"` imported any module; only registered runners are accepted."""
+    (tmp_path / "evil_runner.py").write_text(
+        "import pathlib\npathlib.Path(__file__).with_name('imported.marker').write_text('ran')\ndef run(*a, **k):\n"
+        "    return {}\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for runner in ("evil_runner:run", "os:system", "pipeline_x"):
+        path = _spec(tmp_path, n_logs=1, runner=runner)
+        with pytest.raises(ConfigError, match=r"is not a registered runner; known runners: .*'pipeline'"):
+            load_spec(path)
+    assert not (tmp_path / "imported.marker").exists()
+    # registered by the person running the batch (environment or Python), the same name is accepted
+    monkeypatch.setenv("PBD_BATCH_RUNNERS", "echo=batch_runners:echo,evil=evil_runner:run")
+    assert load_spec(_spec(tmp_path, n_logs=1, runner="evil")).runner == "evil_runner:run"
+    assert not (tmp_path / "imported.marker").exists()  # registering is not importing
+    import pbd.batch.runners
+    from pbd.batch import known_runners, register_runner
+
+    monkeypatch.setattr(pbd.batch.runners, "_REGISTERED", {})  # this test's registrations end with it
+    register_runner("mine", "batch_runners:echo")
+    assert known_runners()["mine"] == "batch_runners:echo"
+    assert load_spec(_spec(tmp_path, n_logs=1, runner="mine")).runner == "batch_runners:echo"
+
+
+@pytest.mark.slow
+def test_kill_9_of_a_ray_batch_leaves_no_worker_alive(tmp_path):
+    """Ray's local instance shares the coordinator's fate: its workers (and raylet) end with it."""
+    pytest.importorskip("ray")
+    path = _spec(tmp_path, n_logs=6, body='[sweep]\nrobot = ["a"]\n[sweep.controller]\nsleep = [1.0]\n')
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "pbd.cli", "batch", str(path), "--out", str(out), "--engine", "ray"]
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    proc = subprocess.Popen([*cmd, "--workers", "2", "--quiet"], start_new_session=True, **quiet)
+    deadline = time.time() + 240
+    while time.time() < deadline and len(_calls(tmp_path)) < 2:
+        time.sleep(0.1)
+    workers = {int(line.split()[-1]) for line in _calls(tmp_path)}
+    assert workers
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    t0 = time.time()
+    while time.time() - t0 < 30 and any(_alive(pid) for pid in workers):
+        time.sleep(0.2)
+    assert not [pid for pid in workers if _alive(pid)], "Ray workers outlived the killed coordinator"
 
 
 def test_items_point_at_their_final_folder_and_report_pass_or_fail(tmp_path):

@@ -328,6 +328,7 @@ def runners_on_path(monkeypatch):
     here = str(Path(__file__).resolve().parent)
     monkeypatch.syspath_prepend(here)
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([here, str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    monkeypatch.setenv("PBD_BATCH_RUNNERS", "echo=batch_runners:echo")  # a spec names registered runners only
 
 
 def test_batch_exit_1_with_the_first_failure_on_stderr(tmp_path, capsys, runners_on_path):

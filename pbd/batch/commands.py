@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import Any
 
+from pbd._command_io import OutDir, command_io
 from pbd.batch.engines import ENGINES
 from pbd.cli_args import integer
 
@@ -78,4 +79,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--address", default=None, help="Ray cluster address to join (e.g. 'auto'); default: local Ray")
     p.add_argument("--workers", type=integer(1), default=None, help="parallel items (default: number of CPUs)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_cmd_batch)
+    p.set_defaults(
+        func=command_io(
+            _cmd_batch,
+            inputs=("spec",),
+            out_dirs=(OutDir("out", ("summary.csv", "aggregate.csv", "items/*")),),
+            positional=("spec",),
+            rollback=False,
+        )
+    )

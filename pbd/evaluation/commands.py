@@ -7,9 +7,13 @@ import math
 import sys
 from typing import Any
 
+from pbd._command_io import OutDir, command_io
 from pbd.cli_args import seed
 
 __all__ = ["AlignedModel", "register"]
+
+REPORT_FILES = ("report.json", "report.md", "*.png")
+"""What ``pbd evaluate`` writes into its report folder."""
 
 
 def register(subparsers: Any) -> None:
@@ -30,7 +34,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("-o", "--output", required=True, help="report folder")
     p.add_argument("--seed", type=seed, default=0, help="random state of a refitted segmenter")
     p.add_argument("--force", action="store_true", help="overwrite an existing report")
-    p.set_defaults(func=_evaluate)
+    p.set_defaults(
+        func=command_io(
+            _evaluate,
+            inputs=("execution", "demo", "primitives", "model", "targets"),
+            out_dirs=(OutDir("output", REPORT_FILES),),
+            positional=("execution",),
+        )
+    )
 
 
 class AlignedModel:
@@ -84,6 +95,10 @@ def _evaluate(args: argparse.Namespace) -> int:
         from pbd.targets import ForceTargets
 
         targets = ForceTargets.load(args.targets)
+    from pbd.evaluation.report import check_same_device
+
+    names = {"execution": args.execution, "demo": args.demo, "primitives": args.primitives}
+    check_same_device(exec_log, sequence, demo, names)
     if args.model:
         from pbd.segmentation import load_model
 

@@ -8,11 +8,19 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pbd._command_io import ROBOT, Arg, command_io
 from pbd.cli_args import integer, number
 from pbd.errors import ConfigError, SceneError
 from pbd.pipeline import HINGE_DAMPING
 
 __all__ = ["register"]
+
+
+def _replay_out(value: Any, args: argparse.Namespace) -> list[Path]:
+    """The MP4 ``pbd replay`` writes: --out, else the log's name with .mp4 (none with --viewer)."""
+    if args.viewer:
+        return []
+    return [Path(value) if value else Path(args.log).with_suffix(".mp4")]
 
 
 def register(subparsers: Any) -> None:
@@ -51,7 +59,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--video", metavar="MP4", help="also render the execution to this MP4 (offscreen)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
-    p.set_defaults(func=_execute)
+    p.set_defaults(
+        func=command_io(
+            _execute,
+            inputs=("primitives", "targets", ROBOT),
+            outputs=("output", "video"),
+            positional=("primitives",),
+        )
+    )
 
     r = subparsers.add_parser(
         "replay",
@@ -73,29 +88,37 @@ def register(subparsers: Any) -> None:
     r.add_argument("--speed", type=number(0, low_open=True), default=1.0, help="viewer playback speed (default 1)")
     r.add_argument("--no-progress", action="store_true")
     r.add_argument("--force", action="store_true", help="overwrite an existing MP4")
-    r.set_defaults(func=_replay)
+    r.set_defaults(func=command_io(_replay, inputs=("log",), outputs=(Arg("out", _replay_out),), positional=("log",)))
 
 
 def _execute(args: argparse.Namespace) -> int:
     from pbd import logs
     from pbd._io import check_output_path
     from pbd.execution import execute
+    from pbd.pipeline import check_execution_args, check_execution_length
     from pbd.primitives import PrimitiveSequence
     from pbd.robot import load_hand
     from pbd.robot.scene import build_scene
     from pbd.sensing import matsuo_prism
 
+    check_execution_args(time_scale=args.time_scale, control_rate=args.control_rate, hinge_damping=args.hinge_damping)
     out = check_output_path(args.output, overwrite=args.force, inputs=[args.primitives])
     if args.video:
         check_output_path(args.video, overwrite=args.force)
     sequence = PrimitiveSequence.load(args.primitives)
-    hand = load_hand(args.robot)
-    if args.targets:
+    check_execution_length(
+        sequence.segments[-1].end - sequence.segments[0].start,
+        time_scale=args.time_scale,
+        control_rate=args.control_rate,
+        where=str(args.primitives),
+    )
+    if args.targets:  # every file is read before the (slow) hand model is built
         from pbd.targets import ForceTargets
 
         targets: Any = ForceTargets.load(args.targets)
     else:
         targets = None  # embedded in the sequence, or computed below
+    hand = load_hand(args.robot)
     layout = sequence.layout if sequence.layout is not None else matsuo_prism()
     fixture = args.fixture
     from pbd.robot.mug import is_glove_layout
@@ -108,7 +131,7 @@ def _execute(args: argparse.Namespace) -> int:
     if targets is None and sequence.targets is None:
         from pbd.targets import make_targets
 
-        print("pbd execute: no targets in the primitive sequence; computing them", file=sys.stderr)
+        print("pbd execute: no targets in the primitive sequence; computing them")
         if is_glove_layout(layout):
             from pbd.targets.glove import glove_params, glove_targets
 
@@ -144,9 +167,17 @@ def _execute(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    import math
+
     from pbd import logs
     from pbd.execution.video import render_log_video, scene_for_log
 
+    if args.width < 1 or args.height < 1 or args.width > 8192 or args.height > 8192:
+        raise ConfigError(f"--width/--height must be 1..8192 pixels, got {args.width}x{args.height}")
+    if not (math.isfinite(args.fps) and 0 < args.fps <= 1000):
+        raise ConfigError(f"--fps must be a frame rate in (0, 1000] Hz, got {args.fps}")
+    if not (math.isfinite(args.speed) and args.speed > 0):
+        raise ConfigError(f"--speed must be a positive number, got {args.speed}")
     log = logs.load(args.log)
     if args.viewer:
         return _viewer(log, scene_for_log(log), speed=args.speed)

@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.base import BaseEstimator, ClassifierMixin
 
 from pbd._io import atomic_write_json, read_json
-from pbd.errors import LayoutError, ModelFormatError, SegmentationError
+from pbd.errors import LayoutError, ModelFormatError, SegmentationError, shorten
 from pbd.features.tactile import (
     LEVEL_NAMES,
     _check_thresholds,
@@ -136,17 +136,33 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ validation
     def _check_params(self) -> None:
-        if not (isinstance(self.window, int | float) and np.isfinite(self.window) and self.window > 0):
-            raise SegmentationError(f"window must be a positive duration [s], got {self.window!r}")
+        if not (
+            isinstance(self.window, int | float)
+            and not isinstance(self.window, bool)
+            and np.isfinite(self.window)
+            and self.window > 0
+        ):
+            raise SegmentationError(f"window must be a positive duration [s], got {shorten(self.window)}")
         _check_thresholds(self.thresholds)
-        if not (isinstance(self.alpha, int | float) and np.isfinite(self.alpha) and self.alpha > 0):
+        if not (
+            isinstance(self.alpha, int | float)
+            and not isinstance(self.alpha, bool)
+            and np.isfinite(self.alpha)
+            and self.alpha > 0
+        ):
             raise SegmentationError(
-                f"alpha (Laplace smoothing) must be > 0 so that unseen levels keep a probability, got {self.alpha!r}"
+                "alpha (Laplace smoothing) must be > 0 so that unseen levels keep a probability, "
+                f"got {shorten(self.alpha)}"
             )
-        if self.smoothing not in _SMOOTHING:
-            raise SegmentationError(f"smoothing must be one of {list(_SMOOTHING)}, got {self.smoothing!r}")
-        if not (isinstance(self.dwell, int | float) and np.isfinite(self.dwell) and self.dwell > 0):
-            raise SegmentationError(f"dwell must be a positive duration [s], got {self.dwell!r}")
+        if not isinstance(self.smoothing, str) or self.smoothing not in _SMOOTHING:
+            raise SegmentationError(f"smoothing must be one of {list(_SMOOTHING)}, got {shorten(self.smoothing)}")
+        if not (
+            isinstance(self.dwell, int | float)
+            and not isinstance(self.dwell, bool)
+            and np.isfinite(self.dwell)
+            and self.dwell > 0
+        ):
+            raise SegmentationError(f"dwell must be a positive duration [s], got {shorten(self.dwell)}")
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "feature_log_prob_"):
@@ -450,7 +466,13 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
         if not isinstance(d, dict):
             raise ModelFormatError(f"{where}: expected a JSON object with schema {TACTILE_SCHEMA!r}")
         if d.get("schema") != TACTILE_SCHEMA:
-            raise ModelFormatError(f"{where}: schema {d.get('schema')!r} is not {TACTILE_SCHEMA!r}")
+            raise ModelFormatError(f"{where}: schema {shorten(d.get('schema'))} is not {TACTILE_SCHEMA!r}")
+        valid_keys = {"schema", "params", "classes", "regions", "levels", "level_counts", "training", "noncontact"}
+        unknown_keys = sorted(set(d) - valid_keys)
+        if unknown_keys:
+            raise ModelFormatError(
+                f"{where}: unknown key(s) {shorten(unknown_keys)}; valid keys are {sorted(valid_keys)}"
+            )
         for key in ("params", "classes", "regions", "level_counts"):
             if key not in d:
                 raise ModelFormatError(f"{where}: missing key {key!r}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from pbd._command_io import command_io
 from pbd.cli_args import number
 from pbd.errors import ConfigError
 
@@ -59,7 +60,7 @@ def register(subparsers: Any) -> None:
         help="expected primitive duration for hmm [s]",
     )
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
-    p.set_defaults(func=run_train_tactile)
+    p.set_defaults(func=command_io(run_train_tactile, inputs=("train",), outputs=("output",), positional=("train",)))
 
 
 def run_train_tactile(args: argparse.Namespace) -> int:

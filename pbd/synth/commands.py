@@ -7,6 +7,7 @@ import argparse
 import math
 from typing import Any
 
+from pbd._command_io import command_io
 from pbd.cli_args import integer, number, seed
 from pbd.errors import ConfigError
 
@@ -61,7 +62,7 @@ def register(subparsers: Any) -> None:
         "family per seed (docs/synth.md; default: the embedded demos' settings)",
     )
     p.add_argument("--list", action="store_true", help="list the tasks and exit")
-    p.set_defaults(func=run)
+    p.set_defaults(func=command_io(run, outputs=("output",)))
 
 
 def run(args: argparse.Namespace) -> int:
