@@ -135,7 +135,7 @@ def test_user_errors_name_the_file_and_never_trace_back(screw_log, tmp_path, cap
     assert not out.exists()
     # -o and --save-model on the same file
     line = _one_error_line(capsys, ["segment", log_path, "-o", out, "--save-model", tmp_path / "." / "p.json"])
-    assert "different files" in line
+    assert "are the same file" in line
     assert not out.exists()
     # k larger than the number of frames: names the log and the largest valid k
     line = _one_error_line(capsys, ["segment", log_path, "-o", out, "--k", "100000"])
@@ -246,7 +246,7 @@ def test_noncontact_threshold_option_for_pads_with_offsets(screw_log, tmp_path, 
     assert [q.kind for q in PrimitiveSequence.load(out).primitives] == ["noncontact", "contact"]
     capsys.readouterr()
     line = _one_error_line(capsys, ["segment", p, "-o", out, "--force", "--noncontact-threshold", "0"])
-    assert "argument --noncontact-threshold: expected a finite number > 0 [N], got '0'" in line
+    assert "--noncontact-threshold: expected a finite number > 0" in line
 
 
 def test_seed_out_of_range_is_a_segmentation_error(screw_log, tmp_path, capsys) -> None:

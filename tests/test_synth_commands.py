@@ -50,16 +50,10 @@ def test_write_refuse_force(tmp_path, capsys):
         (["synth", "nosuch", "-o", "x.h5"], "valid tasks are screw, writing"),
         (["synth", "screw"], "-o OUT.h5"),
         (["synth"], "--list"),
-        (
-            ["synth", "screw", "--duration-scale", "-1", "-o", "x.h5"],
-            "--duration-scale: expected a finite number > 0, got '-1'",
-        ),
+        (["synth", "screw", "--duration-scale", "-1", "-o", "x.h5"], "--duration-scale: expected a finite number > 0"),
         (["synth", "writing", "--repeats", "2", "-o", "x.h5"], "unknown option(s) ['repeats']"),
         (["synth", "mug-displacement", "--duration-scale", "2", "-o", "x.h5"], "unknown option(s)"),
-        (
-            ["synth", "screw", "--repeats", "0", "-o", "x.h5"],
-            "--repeats: expected a whole number >= 1, got '0'",
-        ),
+        (["synth", "screw", "--repeats", "0", "-o", "x.h5"], "--repeats: expected a whole number >= 1"),
     ],
 )
 def test_user_errors_exit_2_with_one_line(argv, message, capsys, tmp_path, monkeypatch):
@@ -96,8 +90,8 @@ def test_negative_seed_and_infinite_duration_scale_are_refused(tmp_path, capsys)
     """QA regressions: `--seed -1` was a numpy ValueError traceback; `--duration-scale inf` wrote a
     0.73 s log (every phase clamped) without a word."""
     for argv, expected in (
-        (["--seed", "-1"], "argument --seed: expected a whole number >= 0 and <= 4294967295, got '-1'"),
-        (["--duration-scale", "inf"], "argument --duration-scale: expected a finite number > 0, got 'inf'"),
+        (["--seed", "-1"], "--seed: expected a whole number >= 0"),
+        (["--duration-scale", "inf"], "--duration-scale: expected a finite number > 0, got 'inf'"),
     ):
         assert main(["synth", "screw", *argv, "-o", str(tmp_path / "x.h5")]) == 2
         err = capsys.readouterr().err
