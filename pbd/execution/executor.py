@@ -553,6 +553,9 @@ def _scene_params(scene: Any) -> dict[str, Any]:
     joint = getattr(scene.replica, "joint", None)
     if out["fixture"] == "hinge" and joint:
         out["hinge_damping"] = float(scene.model.joint(joint).damping[0])
+    pose = getattr(scene, "initial_object_pose", None)
+    if pose is not None:  # the planned placement (build_scene(object_pose=...))
+        out["object_pose"] = [np.asarray(pose[:3], dtype=float).tolist(), np.asarray(pose[3:], dtype=float).tolist()]
     return out
 
 

@@ -25,7 +25,6 @@ from typing import Literal, overload
 
 import mujoco
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from pbd.errors import ConfigError, InfeasibleTargetError, SceneError
@@ -46,10 +45,14 @@ __all__ = [
 
 @dataclass(frozen=True)
 class ContactSpec:
-    """Fingertip ``finger`` (a name in ``hand.fingers``) on pad ``pad`` (a layout sensor name)."""
+    """Fingertip ``finger`` (a name in ``hand.fingers``) on pad ``pad`` (a layout sensor name), or
+    on any surface ``point`` (3,) [m] with outward unit ``normal`` (3,), object frame (then ``pad``
+    is only a label, the pad under the point or None)."""
 
     finger: str
-    pad: str
+    pad: str | None = None
+    point: tuple[float, float, float] | None = None
+    normal: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -83,7 +86,12 @@ def _object_pose(hand: HandModel, obj: SensorLayout | Scene) -> tuple[NDArray[np
         rot = np.zeros(9)
         mujoco.mju_quat2Mat(rot, pose[3:])
         return pose[:3].copy(), rot.reshape(3, 3)
-    return hand.config.object_pos.copy(), pin.rpy.rpyToMatrix(hand.config.object_rpy)
+    from pbd.robot.scene import _object_pose_arg
+
+    pos, quat = _object_pose_arg(hand, None)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    return pos, rot.reshape(3, 3)
 
 
 def _layout(obj: SensorLayout | Scene) -> SensorLayout:
@@ -109,20 +117,29 @@ def contact_targets(
     layout = _layout(obj)
     pos, rot = _object_pose(hand, obj)
     fingers = []
-    idx = []
+    pts, nrms = [], []
     for c in contacts:
         if c.finger not in hand.fingers:
             raise ConfigError(
                 f"contact {c}: robot {hand.name!r} has no finger {c.finger!r}; fingers: {list(hand.fingers)}"
             )
-        if c.pad not in layout.names:
-            raise ConfigError(f"contact {c}: layout {layout.name!r} has no pad {c.pad!r} (e.g. {layout.names[0]!r})")
+        if c.point is not None:
+            pts.append(np.asarray(c.point, dtype=np.float64))
+            n = np.asarray(c.normal if c.normal is not None else (0.0, 0.0, 1.0), dtype=np.float64)
+            nrms.append(n / np.linalg.norm(n))
+        else:
+            if c.pad not in layout.names:
+                raise ConfigError(
+                    f"contact {c}: layout {layout.name!r} has no pad {c.pad!r} (e.g. {layout.names[0]!r})"
+                )
+            i = layout.index(c.pad)
+            pts.append(np.asarray(layout.positions[i], dtype=np.float64))
+            nrms.append(np.asarray(layout.normals[i], dtype=np.float64))
         fingers.append(hand.fingers.index(c.finger))
-        idx.append(layout.index(c.pad))
     if len(set(fingers)) != len(fingers):
         raise ConfigError(f"contact set {list(contacts)} uses a finger twice")
-    points = np.asarray(layout.positions, dtype=np.float64)[idx] @ rot.T + pos
-    normals = np.asarray(layout.normals, dtype=np.float64)[idx] @ rot.T
+    points = np.asarray(pts, dtype=np.float64).reshape(-1, 3) @ rot.T + pos
+    normals = np.asarray(nrms, dtype=np.float64).reshape(-1, 3) @ rot.T
     return np.array(fingers, dtype=np.intp), points, normals, points + hand.tip_radius * normals
 
 
@@ -178,7 +195,7 @@ _CHECK_SCENES: dict[str, Scene] = {}
 def _check_scene(hand: HandModel, obj: SensorLayout | Scene) -> Scene:
     if isinstance(obj, Scene):
         return obj
-    key = f"{hand.config.source}:{obj.name}"
+    key = f"{hand.config.source}:{obj.name}:{id(obj)}"
     scene = _CHECK_SCENES.get(key)
     if scene is None or scene.hand is not hand:
         scene = build_scene(hand, obj, fixture="fixed")
@@ -335,7 +352,7 @@ def default_prism_contacts(hand: HandModel, layout: SensorLayout) -> list[Contac
         return contacts
     if "pre_grasp" not in hand.postures:
         raise SceneError(f"robot {hand.name!r} has neither [grasp] default_contacts nor a pre_grasp posture")
-    pos, rot = hand.config.object_pos, pin.rpy.rpyToMatrix(hand.config.object_rpy)
+    pos, rot = _object_pose(hand, layout)
     pads = np.asarray(layout.positions) @ rot.T + pos
     normals = np.asarray(layout.normals) @ rot.T
     centres = pads + hand.tip_radius * normals

@@ -418,7 +418,7 @@ def _finish_hand(spec: mujoco.MjSpec, hand: HandModel, cs: ContactSettings) -> N
     _exclude_palm_neighbours(spec, hand)
 
 
-def _add_world(spec: mujoco.MjSpec, hand: HandModel, floor: bool) -> None:
+def _add_world(spec: mujoco.MjSpec, hand: HandModel, floor: bool, object_pos: NDArray[np.float64]) -> None:
     cfg = hand.config
     if floor:
         spec.worldbody.add_geom(
@@ -430,7 +430,7 @@ def _add_world(spec: mujoco.MjSpec, hand: HandModel, floor: bool) -> None:
         )
     spec.worldbody.add_light(name="key", pos=[0.5, -0.5, 1.0], dir=[-0.5, 0.5, -1.0], diffuse=[0.8, 0.8, 0.8])
     spec.worldbody.add_light(name="fill", pos=[-0.5, 0.5, 0.8], dir=[0.5, -0.5, -0.8], diffuse=[0.4, 0.4, 0.4])
-    target = cfg.object_pos
+    target = np.asarray(object_pos, dtype=np.float64)
     eye = target + cfg.camera_offset
     fwd = target - eye
     fwd /= np.linalg.norm(fwd)
@@ -443,26 +443,54 @@ def _add_world(spec: mujoco.MjSpec, hand: HandModel, floor: bool) -> None:
 
 
 def _add_glove_mug(spec: mujoco.MjSpec, hand: HandModel, layout: SensorLayout, fixture: str,
-                   hinge_damping: float, settings: ContactSettings, floor: bool) -> ObjectReplica:
+                   hinge_damping: float, settings: ContactSettings, floor: bool,
+                   pose: tuple[NDArray[np.float64], NDArray[np.float64]]) -> ObjectReplica:
     """The mug of the glove tasks (:mod:`pbd.robot.mug`), handle away from the fingertips and palm."""
     cfg = hand.config
-    quat = rpy_to_quat(cfg.object_rpy)
-    rot = pin.rpy.rpyToMatrix(np.asarray(cfg.object_rpy, dtype=np.float64))
+    pos, quat = pose
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    rot = rot.reshape(3, 3)
     q_pre = hand.posture("pre_grasp") if "pre_grasp" in hand.postures else np.zeros(hand.n_joints)
     avoid = np.vstack([hand.fingertip_positions(q_pre), np.asarray(cfg.palm_pos, dtype=np.float64)[None]])
     return add_mug(
         spec,
         MugGeometry.from_object(layout.object),
-        pos=cfg.object_pos,
+        pos=pos,
         quat=quat,
         fixture=fixture,
         hinge_damping=hinge_damping,
-        handle=handle_angle(rot, cfg.object_pos, avoid),
+        handle=handle_angle(rot, pos, avoid),
         floor_z=cfg.floor_z if floor else None,
         friction=settings.friction,
         solref=settings.solref,
         solimp=settings.solimp,
     )
+
+
+def _object_pose_arg(
+    hand: HandModel, object_pose: tuple[ArrayLike, ArrayLike] | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(pos (3,), unit quat wxyz (4,)) from ``build_scene(object_pose=...)`` or the config's default."""
+    if object_pose is None:
+        cfg = hand.config
+        raw_scene = cfg.raw.get("scene", {})
+        grasp = cfg.raw.get("grasp", {})
+        if "object_pos" not in raw_scene and "cage_pos" in grasp:
+            return (
+                np.asarray(grasp["cage_pos"], dtype=np.float64),
+                rpy_to_quat(np.asarray(grasp.get("cage_rpy", [0.0, 0.0, 0.0]), dtype=np.float64)),
+            )
+        return np.asarray(cfg.object_pos, dtype=np.float64).copy(), rpy_to_quat(cfg.object_rpy)
+    try:
+        pos = np.asarray(object_pose[0], dtype=np.float64).reshape(3)
+        quat = np.asarray(object_pose[1], dtype=np.float64).reshape(4)
+    except (TypeError, ValueError, IndexError) as exc:
+        raise SceneError(f"object_pose must be (pos (3,) [m], quat_wxyz (4,)), got {object_pose!r}") from exc
+    norm = float(np.linalg.norm(quat))
+    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat)) and norm > 1e-9):
+        raise SceneError(f"object_pose must be finite with a non-zero quaternion, got {object_pose!r}")
+    return pos, quat / norm
 
 
 def build_scene(
@@ -474,6 +502,7 @@ def build_scene(
     settings: ContactSettings = CONTACT_SETTINGS,
     hinge_damping: float = 0.005,
     timestep: float | None = None,
+    object_pose: tuple[ArrayLike, ArrayLike] | None = None,
 ) -> Scene:
     """Assemble hand + object replica + floor into a MuJoCo model (MjSpec) and return a Scene.
 
@@ -496,6 +525,10 @@ def build_scene(
         Viscous damping of the hinge fixture [N m s/rad].
     timestep : float, optional
         Simulation step [s]; overrides ``settings.timestep`` (default 0.001).
+    object_pose : (pos (3,) [m], quat_wxyz (4,)), optional
+        Where the object goes in the world (a planned placement, ``pbd.targets.plan_placement``);
+        default the robot config's ``[scene] object_pos`` / ``object_rpy`` if given, else the
+        config's grasp cage frame (``[grasp] cage_pos`` / ``cage_rpy``).
     """
     t0 = time.perf_counter()
     if timestep is not None:
@@ -508,6 +541,7 @@ def build_scene(
         layout = matsuo_prism()
     if fixture not in FIXTURES:
         raise SceneError(f"unknown object fixture {fixture!r}; valid: {list(FIXTURES)}")
+    pose = _object_pose_arg(hand, object_pose)
     try:
         spec = mujoco.MjSpec.from_string(hand.urdf.mujoco_xml)
     except ValueError as exc:
@@ -516,24 +550,26 @@ def build_scene(
     _apply_options(spec, settings)
     _finish_hand(spec, hand, settings)
     if is_glove_layout(layout):  # sensors on the hand (virtual glove): the object is the mug
-        replica = _add_glove_mug(spec, hand, layout, fixture, hinge_damping, settings, floor)
+        replica = _add_glove_mug(spec, hand, layout, fixture, hinge_damping, settings, floor, pose)
     else:
         replica = add_prism_replica(
             spec,
             layout,
-            pos=hand.config.object_pos,
-            quat=rpy_to_quat(hand.config.object_rpy),
+            pos=pose[0],
+            quat=pose[1],
             fixture=fixture,
             hinge_damping=hinge_damping,
             friction=settings.friction,
             solref=settings.solref,
             solimp=settings.solimp,
         )
-    _add_world(spec, hand, floor)
+    _add_world(spec, hand, floor, pose[0])
     try:
         model = spec.compile()
     except ValueError as exc:
         raise SceneError(f"scene for {hand.name!r} does not compile: {exc}") from exc
     if not math.isclose(model.opt.timestep, settings.timestep):
         raise SceneError("timestep not applied")  # pragma: no cover - defensive
-    return Scene(hand, layout, model, replica, fixture, settings, time.perf_counter() - t0)
+    scene = Scene(hand, layout, model, replica, fixture, settings, time.perf_counter() - t0)
+    scene.initial_object_pose = np.concatenate(pose)  # (7,): where the object was placed (replay)
+    return scene

@@ -97,9 +97,17 @@ class ContactSet:
         return np.flatnonzero(np.array(self.active, dtype=bool))
 
     @property
+    def labels(self) -> tuple[str, ...]:
+        """Pad name of each fingertip's point, or ``@x,y,z`` [mm] for a point that is no pad centre."""
+        return tuple(
+            str(s) if s is not None else "@" + ",".join(f"{c * 1e3:.1f}" for c in p)
+            for s, p in zip(self.sensors, self.points, strict=True)
+        )
+
+    @property
     def key(self) -> tuple[str, ...]:
-        """Pad of each fingertip, "-" for a lifted one (identifies an assignment)."""
-        return tuple(str(s) if a else "-" for s, a in zip(self.sensors, self.active, strict=True))
+        """Label of each fingertip's point, "-" for a lifted one (identifies an assignment)."""
+        return tuple(lb if a else "-" for lb, a in zip(self.labels, self.active, strict=True))
 
     def lifted(self, j: int) -> ContactSet:
         """Copy with fingertip ``j`` lifted off the object (inactive)."""
@@ -116,11 +124,23 @@ class ContactSet:
         return cls(tuple(fingertips), tuple(pads), layout.positions[idx].copy(), -layout.normals[idx])
 
     def with_pad(self, layout: SensorLayout, j: int, pad: str) -> ContactSet:
-        """Copy with fingertip ``j`` moved to ``pad`` (activity kept)."""
-        pads = list(self.sensors)
-        pads[j] = pad
-        moved = ContactSet.from_pads(layout, self.fingertips, [str(p) for p in pads])
-        return ContactSet(moved.fingertips, moved.sensors, moved.points, moved.normals, self.active)
+        """Copy with fingertip ``j`` moved to the centre of ``pad`` (activity kept)."""
+        i = layout.index(pad)
+        sensors = list(self.sensors)
+        sensors[j] = pad
+        points, normals = self.points.copy(), self.normals.copy()
+        points[j], normals[j] = layout.positions[i], -layout.normals[i]
+        return ContactSet(self.fingertips, tuple(sensors), points, normals, self.active)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: fingertips, labels, points [m], inward normals, active."""
+        return {
+            "fingertips": list(self.fingertips),
+            "sensors": [None if s is None else str(s) for s in self.sensors],
+            "points": self.points.tolist(),
+            "normals": self.normals.tolist(),
+            "active": list(self.active),
+        }
 
 
 @dataclass
@@ -161,15 +181,20 @@ def pad_neighbours(layout: SensorLayout, factor: float = 1.2) -> dict[str, tuple
     return {nm: tuple(layout.names[k] for k in np.flatnonzero(d[i] <= radius)) for i, nm in enumerate(layout.names)}
 
 
-def object_pose(hand: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Object frame in the world from the robot config's scene: position (3,) [m], rotation (3, 3).
+def object_pose(hand: Any, obj: Any = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Object frame in the world: position (3,) [m], rotation (3, 3).
 
-    URDF roll-pitch-yaw (``R = Rz(yaw) Ry(pitch) Rx(roll)``), as the scene builds it.
+    ``obj`` a placed scene (``pbd.robot.Scene``, e.g. built at a planned placement) or a
+    :class:`pbd.targets.placement.Placement`: its pose; None: the scene's default for the robot
+    config (``pbd.robot.scene.build_scene`` without ``object_pose``).
     """
-    import pinocchio as pin
+    if obj is not None and hasattr(obj, "rotation") and hasattr(obj, "pos"):
+        return np.asarray(obj.pos, dtype=np.float64).copy(), np.asarray(obj.rotation, dtype=np.float64)
+    from pbd.robot.grasp_posture import _object_pose
 
-    cfg = hand.config
-    return np.asarray(cfg.object_pos, dtype=np.float64).copy(), np.asarray(pin.rpy.rpyToMatrix(cfg.object_rpy))
+    if obj is not None and hasattr(obj, "object_pose"):
+        return _object_pose(hand, obj)
+    return _object_pose(hand, None)  # type: ignore[arg-type]
 
 
 def default_contact_set(hand: Any, layout: SensorLayout) -> ContactSet:
@@ -190,20 +215,26 @@ def default_contact_set(hand: Any, layout: SensorLayout) -> ContactSet:
     return ContactSet.from_pads(layout, tuple(hand.fingertips), [specs[f] for f in hand.fingers])
 
 
-def contact_specs(hand: Any, contacts: ContactSet) -> list[Any]:
-    """``pbd.robot`` ContactSpec list (finger name, pad) of the active contacts of a set on pads."""
+def contact_specs(hand: Any, contacts: ContactSet, only: Sequence[int] | None = None) -> list[Any]:
+    """``pbd.robot`` ContactSpec list (finger, pad label, point, outward normal) of the active
+    contacts of a set (or of the fingertips ``only``)."""
     from pbd.robot.grasp_posture import ContactSpec
 
     names = dict(zip(hand.fingertips, hand.fingers, strict=True))
+    idx = contacts.active_index if only is None else only
     return [
-        ContactSpec(names[t], str(p))
-        for t, p, a in zip(contacts.fingertips, contacts.sensors, contacts.active, strict=True)
-        if a
+        ContactSpec(
+            names[contacts.fingertips[j]],
+            None if contacts.sensors[j] is None else str(contacts.sensors[j]),
+            tuple(float(x) for x in contacts.points[j]),
+            tuple(float(-x) for x in contacts.normals[j]),
+        )
+        for j in idx
     ]
 
 
 def robot_reachability(
-    hand: Any, layout: SensorLayout
+    hand: Any, layout: Any
 ) -> tuple[Callable[[ContactSet], NDArray[np.float64] | None], Callable[[int, str], bool]]:
     """The two reachability tests of :func:`select_contacts` for a ``pbd.robot`` hand.
 
@@ -230,8 +261,14 @@ def robot_reachability(
         except InfeasibleTargetError:
             return None
 
+    lay = getattr(layout, "layout", layout)
+
     def pad_reachable(j: int, pad: str) -> bool:
-        fingers, _, _, centres = contact_targets(hand, layout, [ContactSpec(hand.fingers[j], pad)])
+        if pad.startswith("@"):
+            return True  # a planned point: checked with the whole grasp
+        i = lay.index(pad)
+        spec = ContactSpec(hand.fingers[j], pad, tuple(lay.positions[i]), tuple(lay.normals[i]))
+        fingers, _, _, centres = contact_targets(hand, layout, [spec])
         _, err = solve_fingertip_ik(hand, fingers, centres, rest, q_rest=rest, max_iter=100)
         return err < 1e-5
 
@@ -239,7 +276,12 @@ def robot_reachability(
 
 
 def joint_torques(
-    hand: Any, posture: ArrayLike, points: ArrayLike, forces: ArrayLike, active: ArrayLike | None = None
+    hand: Any,
+    posture: ArrayLike,
+    points: ArrayLike,
+    forces: ArrayLike,
+    active: ArrayLike | None = None,
+    obj: Any = None,
 ) -> NDArray[np.float64]:
     """Joint torques (n,) [N m] holding ``posture`` while the tips apply ``forces`` at ``points``.
 
@@ -248,7 +290,7 @@ def joint_torques(
     inactive tips (``active`` False) contribute nothing.
     """
     q = np.asarray(posture, dtype=np.float64)
-    pos, rot = object_pose(hand)
+    pos, rot = object_pose(hand, obj)
     pts = np.asarray(points, dtype=np.float64) @ rot.T + pos
     f = np.asarray(forces, dtype=np.float64) @ rot.T
     if active is not None:
@@ -265,7 +307,7 @@ def _within(bounds: tuple[NDArray[np.float64], ...], forces: NDArray[np.float64]
 
 
 def robot_torque_bounds(
-    hand: Any, layout: SensorLayout, share: float
+    hand: Any, layout: Any, share: float
 ) -> Callable[[ContactSet], tuple[NDArray[np.float64], ...] | None]:
     """Joint torque limits as linear force bounds, for :func:`select_contacts` (``force_bounds``).
 
@@ -277,29 +319,30 @@ def robot_torque_bounds(
     reachability test rejects such sets anyway). The posture :func:`pbd.robot.grasp_posture`
     finally returns may be another IK solution: ``make_targets`` checks the torques there again.
     """
-    from pbd.robot.grasp_posture import ContactSpec, contact_targets, solve_fingertip_ik
+    from pbd.robot.grasp_posture import contact_targets, solve_fingertip_ik
 
     rest = (
         hand.posture("pre_grasp")
         if "pre_grasp" in hand.postures
         else np.clip(np.zeros(hand.n_joints), hand.lower, hand.upper)
     )
-    pos, rot = object_pose(hand)
+    pos, rot = object_pose(hand, layout if hasattr(layout, "object_pose") else None)
     lim = share * np.asarray(hand.torque_limit, dtype=np.float64) * np.ones(hand.n_joints)
     solved: dict[tuple[int, str], NDArray[np.float64] | None] = {}
 
-    def finger_q(j: int, pad: str) -> NDArray[np.float64] | None:
-        if (j, pad) not in solved:
-            fingers, _, _, centres = contact_targets(hand, layout, [ContactSpec(hand.fingers[j], pad)])
+    def finger_q(j: int, cs: ContactSet) -> NDArray[np.float64] | None:
+        label = cs.labels[j]
+        if (j, label) not in solved:
+            fingers, _, _, centres = contact_targets(hand, layout, contact_specs(hand, cs, [j]))
             q, err = solve_fingertip_ik(hand, fingers, centres, rest, q_rest=rest)
-            solved[(j, pad)] = q if err < 1e-5 else None
-        return solved[(j, pad)]
+            solved[(j, label)] = q if err < 1e-5 else None
+        return solved[(j, label)]
 
     def bounds(cs: ContactSet) -> tuple[NDArray[np.float64], ...] | None:
         act = cs.active_index
         q = rest.copy()
         for j in act:
-            qj = finger_q(int(j), str(cs.sensors[j]))
+            qj = finger_q(int(j), cs)
             if qj is None:
                 return None
             cols = hand.finger_joints[int(j)]
@@ -310,6 +353,19 @@ def robot_torque_bounds(
         return a, -lim - g, lim - g
 
     return bounds
+
+
+def _add_point_neighbours(neighbours: dict[str, tuple[str, ...]], layout: SensorLayout, cs: ContactSet) -> None:
+    """Neighbour pads of contact points that are no pad centre (their ``@`` labels): the pads
+    within 1.2 × the median nearest-pad distance."""
+    pos = np.asarray(layout.positions, dtype=np.float64)
+    d = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=-1)
+    np.fill_diagonal(d, np.inf)
+    radius = 1.2 * float(np.median(d.min(axis=1)))
+    for label, p in zip(cs.labels, cs.points, strict=True):
+        if label not in neighbours:
+            dist = np.linalg.norm(pos - p, axis=1)
+            neighbours[label] = tuple(layout.names[k] for k in np.flatnonzero(dist <= radius))
 
 
 def _steps_from(neighbours: dict[str, tuple[str, ...]], start: str, max_steps: int) -> dict[str, int]:
@@ -391,14 +447,11 @@ def select_contacts(
     InfeasibleTargetError
         The default assignment is unreachable, or cannot apply the wrench in the friction cones.
     """
-    if any(s is None for s in default.sensors):
-        raise LayoutError(
-            f"select_contacts: every fingertip of the default set must be on a pad, got {default.sensors}"
-        )
     lam = 1.0 / layout.radius
     origin = layout.torque_origin
-    neighbours = pad_neighbours(layout)
-    allowed = [_steps_from(neighbours, str(p), max_steps) for p in default.sensors]
+    neighbours = dict(pad_neighbours(layout))
+    _add_point_neighbours(neighbours, layout, default)
+    allowed = [_steps_from(neighbours, lb, max_steps) for lb in default.labels]
     search_kwargs = dict(match_kwargs)
     search_kwargs["n_starts"] = search_starts
     beta = float(match_kwargs.get("normal_weight", 0.0))
@@ -481,16 +534,16 @@ def select_contacts(
             f"{np.array2string(np.asarray(wrench, dtype=float), precision=4)} within the friction cones (mu={mu})"
         )
     while current_err > tolerance and len(cache) < max_evaluations:
-        used = {s for s, a in zip(current.sensors, current.active, strict=True) if a}
+        used = {s for s, a in zip(current.labels, current.active, strict=True) if a}
         moves: list[tuple[float, int, ContactSet]] = []
         n_active = int(sum(current.active))
-        for j, pad in enumerate(current.sensors):
+        for j, pad in enumerate(current.labels):
             if not current.active[j]:
                 continue
             if min_active is not None and n_active > min_active:
                 lifted = current.lifted(j)
                 moves.append((score(lifted), len(moves), lifted))
-            for nb in neighbours[str(pad)]:
+            for nb in neighbours[pad]:
                 if nb in used or nb not in allowed[j] or not pad_allowed(j, nb):
                     continue
                 cand = current.with_pad(layout, j, nb)

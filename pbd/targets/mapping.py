@@ -50,7 +50,7 @@ contacts need not apply them (``pbd.robot.build_scene`` fixtures): a free object
 screw's axis: the forces must not spin it), a welded object reacts everything."""
 
 
-def task_wrench(wrench: str | ArrayLike, mass: float | None, hand: Any) -> NDArray[np.float64]:
+def task_wrench(wrench: str | ArrayLike, mass: float | None, hand: Any, obj: Any = None) -> NDArray[np.float64]:
     """Resolve ``wrench`` ("weight", "zero" or (6,) numbers) to a (6,) object-frame wrench."""
     if isinstance(wrench, str):
         if wrench == "zero":
@@ -58,7 +58,7 @@ def task_wrench(wrench: str | ArrayLike, mass: float | None, hand: Any) -> NDArr
         if wrench == "weight":
             if mass is None:
                 raise ConfigError("wrench='weight' needs the object's mass (layout.object['mass']); give a wrench")
-            return weight_wrench(mass, object_pose(hand)[1])
+            return weight_wrench(mass, object_pose(hand, obj)[1])
         raise ConfigError(f"wrench must be 'weight', 'zero' or 6 numbers, got {wrench!r}")
     w = np.asarray(wrench, dtype=np.float64).reshape(-1)
     if w.shape != (6,) or not np.all(np.isfinite(w)):
@@ -86,9 +86,9 @@ def _config_torque_aware(hand: Any) -> bool:
     return value
 
 
-def _torque_ratio(hand: Any, posture: ArrayLike, points: ArrayLike, forces: ArrayLike) -> float:
+def _torque_ratio(hand: Any, posture: ArrayLike, points: ArrayLike, forces: ArrayLike, obj: Any = None) -> float:
     """max_i |τ_i| / τ_max,i of the static torques holding the targets at ``posture`` (> 1: over the limit)."""
-    tau = joint_torques(hand, posture, points, forces)
+    tau = joint_torques(hand, posture, points, forces, obj=obj)
     return float(np.max(np.abs(tau) / np.asarray(hand.torque_limit, dtype=np.float64)))
 
 
@@ -197,12 +197,136 @@ def _share_contacts(
         c.extra["shared_score"] = float(best_score)
 
 
+def _human_prior(sequence: PrimitiveSequence) -> NDArray[np.float64] | None:
+    """Per-pad human force (N,) [N]: the contact primitives' mean pad forces, frame-weighted."""
+    total = None
+    for p in sequence.primitives:
+        if p.kind != "contact" or p.mean_forces is None:
+            continue
+        f = np.clip(np.asarray(p.mean_forces, dtype=np.float64), 0.0, None) * max(int(p.n_frames), 1)
+        total = f if total is None else total + f
+    return total
+
+
+def _force_scale(sequence: PrimitiveSequence) -> float:
+    """Largest per-contact force the contact primitives ask for [N]: sqrt of the largest σ_f1²."""
+    best = 1.0
+    for p in sequence.primitives:
+        if p.kind == "contact" and p.cfi_mean is not None:
+            best = max(best, float(np.asarray(p.cfi_mean, dtype=np.float64)[0]))
+    return best
+
+
+def _plan_grasps(
+    sequence: PrimitiveSequence,
+    chosen: dict[int, _Choice],
+    start: ContactSet,
+    select_for: Any,
+    match_on: Any,
+    reachable: Any,
+    keep_tolerance: float,
+) -> dict[str, Any]:
+    """One grasp through the sequence, regrasping only where the held grasp cannot do.
+
+    Walks the segments in order. The first contact primitive selects its contacts from
+    ``start`` (the planned placement's). Every later contact primitive first tries the grasp
+    held at that moment (the last contact segment's), then the other grasps already planned:
+    it keeps the first whose match reaches its CFI within ``keep_tolerance`` (fingertip CFI
+    relative error). Otherwise its contacts are selected anew, starting from the held grasp — a
+    planned regrasp. Returns the plan: the grasps (contacts, primitives), the segments' grasp,
+    and each regrasp with why the held grasp could not do (its CFI error).
+    """
+    grasps: list[dict[str, Any]] = []
+    of_prim: dict[int, int] = {}
+    held: int | None = None
+    for seg in sequence.segments:
+        pid = int(seg.primitive)
+        c = chosen.get(pid)
+        if c is None:
+            continue
+        if pid in of_prim:
+            held = of_prim[pid]
+            continue
+        order = ([held] if held is not None else []) + [g for g in range(len(grasps)) if g != held]
+        tried: dict[int, float] = {}
+        for g in order:
+            cs = grasps[g]["contacts"]
+            try:
+                res = match_on(c, cs)
+            except InfeasibleTargetError:
+                tried[g] = math.inf
+                continue
+            tried[g] = float(res.rel_error)
+            if res.rel_error <= keep_tolerance:
+                c.contacts, c.match, c.posture = cs, res, grasps[g]["posture"]
+                c.extra["held_grasp"] = g
+                of_prim[pid] = g
+                grasps[g]["primitives"].append(pid)
+                break
+        else:
+            select_for(c, grasps[held]["contacts"] if held is not None else start)
+            g = len(grasps)
+            posture = c.posture if c.posture is not None else (reachable(c.contacts) if reachable else None)
+            c.posture = posture
+            grasps.append({"contacts": c.contacts, "posture": posture, "primitives": [pid], "tried": tried})
+            c.extra["held_grasp"] = g
+            of_prim[pid] = g
+        held = of_prim[pid]
+    # the segments' grasps and the regrasps between consecutive contact segments
+    seg_grasp = []
+    regrasps = []
+    last: tuple[int, int, bool] | None = None  # (grasp, segment index, released since)
+    released = False
+    for k, seg in enumerate(sequence.segments):
+        pid = int(seg.primitive)
+        g = of_prim.get(pid)
+        seg_grasp.append(g)
+        if g is None:
+            released = True
+            continue
+        if last is not None and last[0] != g:
+            prev_pid = int(sequence.segments[last[1]].primitive)
+            err = grasps[last[0]]["contacts"]
+            tried = grasps[g]["tried"].get(last[0])
+            regrasps.append(
+                {
+                    "segment": k,
+                    "time_s": float(seg.start),
+                    "from_primitive": prev_pid,
+                    "to_primitive": pid,
+                    "from_grasp": last[0],
+                    "to_grasp": g,
+                    "through_release": released,
+                    "held_grasp_cfi_error": tried,
+                    "reason": (
+                        f"primitive {pid} first needed the grasp: on grasp {last[0]} it reaches CFI error "
+                        f"{'n/a' if tried is None else f'{100 * tried:.1f} %'} > {100 * keep_tolerance:.0f} %"
+                        if grasps[g]["primitives"][0] == pid
+                        else f"primitive {pid} was planned on grasp {g}"
+                    ),
+                }
+            )
+            del err
+        last, released = (g, k, False), False
+    return {
+        "keep_tolerance": keep_tolerance,
+        "grasps": [
+            {"contacts": list(gr["contacts"].key), "primitives": gr["primitives"],
+             "tried_cfi_error": {str(k): v for k, v in gr["tried"].items()}}
+            for gr in grasps
+        ],
+        "segment_grasp": seg_grasp,
+        "n_regrasps": len(regrasps),
+        "regrasps": regrasps,
+    }
+
+
 def _torque_bounds(
-    hand: Any, posture: NDArray[np.float64], cs: ContactSet, share: float
+    hand: Any, posture: NDArray[np.float64], cs: ContactSet, share: float, obj: Any = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Linear bounds ``lower ≤ A f ≤ upper`` on the active forces (object frame) that keep the
     static joint torques ``g + Σ J_jᵀ R f_j`` within ``share`` of the torque limits at ``posture``."""
-    pos, rot = object_pose(hand)
+    pos, rot = object_pose(hand, obj)
     act = cs.active_index
     jac = hand.contact_jacobians(posture, cs.points @ rot.T + pos)[act]  # (K, 3, n)
     a = np.concatenate([jac[k].T @ rot for k in range(len(act))], axis=1)  # (n, 3K)
@@ -220,16 +344,17 @@ def _respect_torques(
     w: NDArray[np.float64],
     lay: SensorLayout,
     match_kwargs: dict[str, Any],
+    obj: Any = None,
 ) -> None:
     """Re-match with joint torque limits at the posture when the targets need more than ``share``."""
     if c.posture is None:
         return
     forces = np.zeros((c.contacts.n_contacts, 3))
     forces[c.contacts.active_index] = c.match.forces
-    ratio = _torque_ratio(hand, c.posture, c.contacts.points, forces)
+    ratio = _torque_ratio(hand, c.posture, c.contacts.points, forces, obj)
     if ratio <= share:
         return
-    bounds = _torque_bounds(hand, c.posture, c.contacts, share)
+    bounds = _torque_bounds(hand, c.posture, c.contacts, share, obj)
     limited = _match_on(c.contacts, c.s_f, c.s_t, mu, lam, w, lay, dict(match_kwargs, linear_bounds=bounds))
     a, lo, hi = bounds
     tau = a @ limited.forces.reshape(-1)
@@ -240,7 +365,7 @@ def _respect_torques(
         c.extra["torque_limited"] = "infeasible"
 
 
-def _contact_targets(c: _Choice, hand: Any, lay: SensorLayout) -> PrimitiveTargets:
+def _contact_targets(c: _Choice, hand: Any, lay: SensorLayout, obj: Any = None) -> PrimitiveTargets:
     cs, res, posture = c.contacts, c.match, c.posture
     active = np.array(cs.active, dtype=bool)
     forces = np.zeros((cs.n_contacts, 3))
@@ -252,7 +377,7 @@ def _contact_targets(c: _Choice, hand: Any, lay: SensorLayout) -> PrimitiveTarge
         wrench_residual=res.residual,
         cone_margin=res.cone_margin,
         tangential_ratio=np.where(active, ft / np.maximum(fn, 1e-12), 0.0).tolist(),
-        max_torque_ratio=None if posture is None else _torque_ratio(hand, posture, cs.points, forces),
+        max_torque_ratio=None if posture is None else _torque_ratio(hand, posture, cs.points, forces, obj),
     )
     return PrimitiveTargets(
         primitive=c.primitive.id,
@@ -306,6 +431,10 @@ def make_targets(
     fit_to_hand: float | None = 0.8,
     seed: int = 0,
     solver: str = "daqp",
+    placement: Any = None,
+    plan_placement: bool = True,
+    hold_grasp: bool = True,
+    keep_tolerance: float = 0.05,
 ) -> ForceTargets:
     """Force targets of every primitive of ``sequence`` for ``hand`` (module docstring).
 
@@ -378,6 +507,20 @@ def make_targets(
     seed : int
     solver : str
         QP solver (qpsolvers name).
+    placement : Placement, optional
+        The object's pose in the hand and the starting contacts
+        (:func:`pbd.targets.placement.plan_placement`); default planned for this demo when
+        ``plan_placement`` (the robot config's scene pose and default contacts otherwise).
+    plan_placement : bool
+        Plan the placement when none is given (default True).
+    hold_grasp : bool
+        One grasp through the sequence (:func:`_plan_grasps`): a contact primitive keeps the
+        grasp held before it when that grasp reaches its CFI within ``keep_tolerance``; only
+        otherwise are contacts selected anew (a planned regrasp, reported in
+        ``params["grasp_plan"]``). False: every primitive its own selection.
+    keep_tolerance : float
+        Largest fingertip CFI error of the targets on a held grasp (default 5 %: half the 10 %
+        execution goal, the rest left to tracking).
     """
     if isinstance(hand, str):
         from pbd.robot import load_hand
@@ -388,8 +531,24 @@ def make_targets(
         raise LayoutError("the primitive sequence has no layout; pass layout= (the demo's SensorLayout)")
     kinds = {p.kind for p in sequence.primitives}
     on_prism = "contact" in kinds or ("tactile" not in kinds)
+    obj: Any = None  # the placed object (a fixed scene at the planned pose)
     if on_prism:
-        default = contacts if contacts is not None else default_contact_set(hand, lay)
+        if placement is None and contacts is None and plan_placement and "contact" in kinds:
+            from pbd.targets.placement import plan_placement as _plan
+
+            placement = _plan(hand, lay, prior=_human_prior(sequence), force_scale=_force_scale(sequence), seed=seed)
+        if placement is not None:
+            obj = getattr(placement, "_scene", None)
+            if obj is None:
+                from pbd.robot.scene import build_scene
+
+                obj = build_scene(hand, lay, fixture="fixed", object_pose=placement.object_pose)
+        if contacts is not None:
+            default = contacts
+        elif placement is not None and placement.contacts is not None:
+            default = placement.contacts
+        else:
+            default = default_contact_set(hand, lay)
         mass = (lay.object or {}).get("mass")
         obj_name, lam = lay.name, 1.0 / lay.radius
     else:  # tactile: fingertip directions/heights from the hand's default prism grasp, on a mug
@@ -402,13 +561,14 @@ def make_targets(
         raise ConfigError(f"unknown fixture {fixture!r}; valid: {sorted(FIXTURE_FREE_COMPONENTS)}")
     if isinstance(wrench, str) and wrench == "weight" and mass is None and on_prism and fixture != "free":
         wrench = "zero"  # the fixture carries the weight (centre of mass at the torque origin)
-    w = task_wrench(wrench, None if mass is None else float(mass), hand)
+    w = task_wrench(wrench, None if mass is None else float(mass), hand, obj)
     free = FIXTURE_FREE_COMPONENTS[fixture]
-    reach = robot_reachability(hand, lay) if (check_posture and on_prism) else (None, None)
+    placed = obj if obj is not None else lay
+    reach = robot_reachability(hand, placed) if (check_posture and on_prism) else (None, None)
     if torque_aware is None:
         torque_aware = _config_torque_aware(hand)
     bounds_of = (
-        robot_torque_bounds(hand, lay, torque_share)
+        robot_torque_bounds(hand, placed, torque_share)
         if (torque_aware and torque_share is not None and check_posture and on_prism)
         else None
     )
@@ -467,37 +627,56 @@ def make_targets(
             "fixture": fixture,
             "free_wrench_components": list(free),
             "task_wrench": w.tolist(),
-            "default_sensors": list(default.sensors),
+            "default_sensors": list(default.labels),
         }
-        if select:
-            sel = select_contacts(
-                lay,
-                default,
-                s_f,
-                s_t,
-                mu=mu,
-                wrench=w,
-                max_steps=max_steps,
-                tolerance=tolerance,
-                search_starts=search_starts,
-                reachable=reach[0],
-                pad_reachable=reach[1],
-                min_active=min_active,
-                force_bounds=bounds_of,
-                **match_kwargs,
-            )
-            extra["assignments_scored"] = sel.evaluated
-            chosen[p.id] = _Choice(p, cfi, s_f, s_t, sel.contacts, sel.match, sel.posture, extra)
-        else:
-            res = _match_on(default, s_f, s_t, mu, lam, w, lay, match_kwargs)
-            posture = reach[0](default) if reach[0] is not None else None
-            chosen[p.id] = _Choice(p, cfi, s_f, s_t, default, res, posture, extra)
+        chosen[p.id] = _Choice(p, cfi, s_f, s_t, default, None, None, extra)  # type: ignore[arg-type]
+
+    def select_for(c: _Choice, start: ContactSet) -> None:
+        sel = select_contacts(
+            lay,
+            start,
+            c.s_f,
+            c.s_t,
+            mu=mu,
+            wrench=w,
+            max_steps=max_steps,
+            tolerance=tolerance,
+            search_starts=search_starts,
+            reachable=reach[0],
+            pad_reachable=reach[1],
+            min_active=min_active,
+            force_bounds=bounds_of,
+            **match_kwargs,
+        )
+        c.extra["assignments_scored"] = sel.evaluated
+        c.contacts, c.match, c.posture = sel.contacts, sel.match, sel.posture
+
+    def match_on(c: _Choice, cs: ContactSet) -> CfiMatch:
+        res = _match_on(cs, c.s_f, c.s_t, mu, lam, w, lay, match_kwargs)
+        bounds = bounds_of(cs) if bounds_of is not None else None
+        if bounds is not None:
+            a, lo, hi = bounds
+            val = a @ res.forces.reshape(-1)
+            if not (np.all(val >= lo - 1e-6) and np.all(val <= hi + 1e-6)):
+                res = _match_on(cs, c.s_f, c.s_t, mu, lam, w, lay, dict(match_kwargs, linear_bounds=bounds))
+        return res
+
+    grasp_plan: dict[str, Any] | None = None
+    if chosen and select and hold_grasp:
+        grasp_plan = _plan_grasps(sequence, chosen, default, select_for, match_on, reach[0], keep_tolerance)
+    elif chosen:
+        for c in chosen.values():
+            if select:
+                select_for(c, default)
+            else:
+                c.match = _match_on(default, c.s_f, c.s_t, mu, lam, w, lay, match_kwargs)
+                c.posture = reach[0](default) if reach[0] is not None else None
     if shared_contacts and len(chosen) > 1:
         _share_contacts(chosen, default, mu, lam, w, lay, match_kwargs, search_starts, normal_weight, reach[0])
     for pid, c in chosen.items():
         if torque_share is not None:
-            _respect_torques(c, hand, torque_share, mu, lam, w, lay, match_kwargs)
-        out[pid] = _contact_targets(c, hand, lay)
+            _respect_torques(c, hand, torque_share, mu, lam, w, lay, match_kwargs, obj)
+        out[pid] = _contact_targets(c, hand, lay, obj)
     params = dict(
         wrench=wrench if isinstance(wrench, str) else np.asarray(wrench).tolist(),
         fixture=fixture,
@@ -524,7 +703,13 @@ def make_targets(
         tactile_force_scale=seq_scale if "tactile" in kinds else None,
         seed=seed,
         solver=solver,
+        hold_grasp=hold_grasp,
+        keep_tolerance=keep_tolerance,
     )
+    if placement is not None:
+        params["placement"] = placement.to_dict()
+    if grasp_plan is not None:
+        params["grasp_plan"] = grasp_plan
     return ForceTargets(
         robot=hand.name,
         object=obj_name,
