@@ -152,7 +152,16 @@ def run_pipeline(
     paths["model"] = Path(fitted.save(out / "model.json", overwrite=overwrite) or out / "model.json")
     paths["targets"] = targets.save(out / "targets.json", overwrite=overwrite)
 
-    scene = build_scene(hand, demo.layout, fixture=fixture, hinge_damping=hinge_damping)
+    from pbd.targets.placement import placement_of
+
+    placed = placement_of(targets)  # the object pose the targets were planned at (None: config default)
+    scene = build_scene(
+        hand,
+        demo.layout,
+        fixture=fixture,
+        hinge_damping=hinge_damping,
+        object_pose=None if placed is None else placed.object_pose,
+    )
     exec_log = execute(
         sequence,
         targets,

@@ -104,7 +104,16 @@ def _execute(args: argparse.Namespace) -> int:
             targets = glove_targets(sequence, hand, **glove_params(None))
         else:
             targets = make_targets(sequence, hand, fixture=fixture)
-    scene = build_scene(hand, layout, fixture=fixture, hinge_damping=args.hinge_damping)
+    from pbd.targets.placement import placement_of
+
+    placed = placement_of(targets if targets is not None else sequence.targets)
+    scene = build_scene(
+        hand,
+        layout,
+        fixture=fixture,
+        hinge_damping=args.hinge_damping,
+        object_pose=None if placed is None else placed.object_pose,
+    )
     log = execute(
         sequence,
         targets,

@@ -253,6 +253,7 @@ def grasp_posture(
     seed: int = ...,
     tol: float = ...,
     return_check: Literal[False] = ...,
+    extra_starts: Sequence[NDArray[np.float64]] = ...,
 ) -> NDArray[np.float64]: ...
 
 
@@ -266,6 +267,7 @@ def grasp_posture(
     seed: int = ...,
     tol: float = ...,
     return_check: Literal[True],
+    extra_starts: Sequence[NDArray[np.float64]] = ...,
 ) -> tuple[NDArray[np.float64], GraspCheck]: ...
 
 
@@ -278,6 +280,7 @@ def grasp_posture(
     seed: int = 0,
     tol: float = 1e-3,
     return_check: bool = False,
+    extra_starts: Sequence[NDArray[np.float64]] = (),
 ) -> NDArray[np.float64] | tuple[NDArray[np.float64], GraspCheck]:
     """Joint angles (n,) [rad] that put each contact's fingertip on its pad, verified in MuJoCo.
 
@@ -295,6 +298,8 @@ def grasp_posture(
         Largest accepted distance [m] of a tip's surface point from its pad centre.
     return_check : bool
         Also return the :class:`GraspCheck` of the chosen posture.
+    extra_starts : sequence of (n,) arrays
+        IK starts tried first (e.g. workspace samples near the targets, :mod:`pbd.targets.placement`).
 
     Raises
     ------
@@ -308,7 +313,8 @@ def grasp_posture(
     base = hand.posture("open") if "open" in hand.postures else np.clip(np.zeros(hand.n_joints), hand.lower, hand.upper)
     rest = hand.posture("pre_grasp") if "pre_grasp" in hand.postures else base
     rng = np.random.default_rng(seed)
-    starts = [rest, base] + [rng.uniform(hand.lower, hand.upper) for _ in range(max(0, restarts - 2))]
+    starts = [np.asarray(q, dtype=np.float64) for q in extra_starts]
+    starts += [rest, base] + [rng.uniform(hand.lower, hand.upper) for _ in range(max(0, restarts - 2))]
     best: tuple[NDArray[np.float64], GraspCheck] | None = None
     failures: list[str] = []
     for start in starts:

@@ -135,9 +135,7 @@ class LayoutSurface:
         dist = np.linalg.norm(self._face_points(flat) - flat[:, None], axis=-1)
         return np.argmin(dist, axis=1).reshape(arr.shape[:-1])
 
-    def sample_surface(
-        self, n: int, rng: np.random.Generator
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def sample_surface(self, n: int, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``n`` points uniformly on the faces (by area) and their outward normals."""
         area = np.prod(self.upper - self.lower, axis=1)
         f = rng.choice(self.n_faces, size=n, p=area / area.sum())

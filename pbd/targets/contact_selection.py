@@ -398,6 +398,7 @@ def select_contacts(
     pad_reachable: Callable[[int, str], bool] | None = None,
     min_active: int | None = None,
     force_bounds: Callable[[ContactSet], tuple[NDArray[np.float64], ...] | None] | None = None,
+    also: Sequence[tuple[ArrayLike, ArrayLike]] = (),
     **match_kwargs: Any,
 ) -> Selection:
     """Local search over pad assignments for the best reachable CFI match (module docstring).
@@ -439,6 +440,10 @@ def select_contacts(
         violates them is matched again with them as constraints (``match_cfi(linear_bounds=...)``)
         and scored on that, so the search prefers contacts the hand can press hard enough; the
         final match too. None: no limits (matches that satisfy them are unchanged either way).
+    also : sequence of (S_f*, S_t*)
+        Further targets the same contacts must serve (one grasp held through several
+        primitives): an assignment scores the worst over all targets; the final ``match`` is on
+        the first (``force_moment``, ``torque_moment``).
     **match_kwargs
         Passed to :func:`match_cfi` (``match``, ``cone``, ``f_min``, ``n_starts``, ...).
 
@@ -463,15 +468,18 @@ def select_contacts(
     def key_of(cs: ContactSet) -> tuple[str, ...]:
         return cs.key
 
-    def matched(cs: ContactSet, kwargs: dict[str, Any], bounded: bool = True) -> CfiMatch:
+    def matched(
+        cs: ContactSet, kwargs: dict[str, Any], bounded: bool = True, target: tuple[Any, Any] | None = None
+    ) -> CfiMatch:
         act = cs.active_index
+        s_f, s_t = (force_moment, torque_moment) if target is None else target
 
         def run(**extra: Any) -> CfiMatch:
             return match_cfi(
                 cs.points[act],
                 cs.normals[act],
-                force_moment,
-                torque_moment,
+                s_f,
+                s_t,
                 mu=mu,
                 lam=lam,
                 wrench=wrench,
@@ -493,7 +501,11 @@ def select_contacts(
         if key not in cache:
             try:
                 res = matched(cs, search_kwargs)
-                cache[key] = res.rel_error + beta * res.rel_error_normal
+                value = res.rel_error + beta * res.rel_error_normal
+                for target in also:
+                    r2 = matched(cs, search_kwargs, target=target)
+                    value = max(value, r2.rel_error + beta * r2.rel_error_normal)
+                cache[key] = value
             except InfeasibleTargetError:
                 cache[key] = math.inf
             history.append((key, cache[key]))

@@ -217,104 +217,242 @@ def _force_scale(sequence: PrimitiveSequence) -> float:
     return best
 
 
+def _demo_score(
+    sequence: PrimitiveSequence,
+    hand: Any,
+    lay: SensorLayout,
+    mu: float,
+    wrench: Any,
+    fixture: str,
+    f_min: float,
+    friction_margin: float,
+    cone: str,
+    facets: int,
+    tangential_weight: float,
+    normal_weight: float,
+    solver: str,
+    n_starts: int,
+    seed: int,
+) -> Any:
+    """``score(contacts, scene)`` for :func:`pbd.targets.placement.plan_placement`: the frame-weighted
+    mean over the contact primitives of their fingertip CFI error on ``contacts`` (each clipped at
+    30 %; few starts), all fingertips pressing."""
+    prims = [p for p in sequence.primitives if p.kind == "contact"]
+    moments = [target_moments(p)[:2] for p in prims]
+    weights = np.array([max(int(p.n_frames), 1) for p in prims], dtype=np.float64)
+    mass = (lay.object or {}).get("mass")
+    if isinstance(wrench, str) and wrench == "weight" and mass is None and fixture != "free":
+        wrench = "zero"
+
+    def score(cs: ContactSet, scene: Any) -> float:
+        w = task_wrench(wrench, None if mass is None else float(mass), hand, scene)
+        errs = []
+        for s_f, s_t in moments:
+            try:
+                r = _match_on(
+                    cs,
+                    s_f,
+                    s_t,
+                    mu,
+                    1.0 / lay.radius,
+                    w,
+                    lay,
+                    dict(
+                        match="singular_values",
+                        cone=cone,
+                        facets=facets,
+                        friction_margin=friction_margin,
+                        f_min=f_min,
+                        n_starts=n_starts,
+                        tangential_weight=tangential_weight,
+                        normal_weight=normal_weight,
+                        seed=seed,
+                        solver=solver,
+                        free=FIXTURE_FREE_COMPONENTS[fixture],
+                    ),
+                )
+                errs.append(min(float(r.rel_error), 0.3))
+            except InfeasibleTargetError:
+                errs.append(0.3)
+        return float(np.sum(weights * np.asarray(errs)) / weights.sum()) if errs else 0.0
+
+    return score
+
+
+def _human_grasps(
+    chosen: dict[int, _Choice], order: list[int], share: float = 0.2, jaccard: float = 0.5
+) -> list[list[int]]:
+    """Contact primitives grouped by the human's grasp: the pads each loaded (mean force above
+    ``share`` of its largest), primitives linked when their pad sets overlap by Jaccard ≥ ``jaccard``
+    (single linkage), groups in ``order`` of first appearance. Without pad forces: one group each."""
+    loaded: dict[int, set[int]] = {}
+    for pid in order:
+        mf = chosen[pid].primitive.mean_forces
+        if mf is None or not np.any(np.asarray(mf) > 0):
+            loaded[pid] = set()
+            continue
+        arr = np.asarray(mf, dtype=np.float64)
+        loaded[pid] = set(np.flatnonzero(arr > share * arr.max()).tolist())
+    parent = {pid: pid for pid in order}
+
+    def root(x: int) -> int:
+        while parent[x] != x:
+            x = parent[x]
+        return x
+
+    for a_i, a in enumerate(order):
+        for b in order[a_i + 1 :]:
+            sa, sb = loaded[a], loaded[b]
+            if sa and sb and len(sa & sb) / len(sa | sb) >= jaccard:
+                parent[root(b)] = root(a)
+    groups: dict[int, list[int]] = {}
+    for pid in order:
+        groups.setdefault(root(pid), []).append(pid)
+    return list(groups.values())
+
+
 def _plan_grasps(
     sequence: PrimitiveSequence,
     chosen: dict[int, _Choice],
     start: ContactSet,
-    select_for: Any,
+    select_group: Any,
     match_on: Any,
     reachable: Any,
     keep_tolerance: float,
+    goal: float = 0.10,
 ) -> dict[str, Any]:
     """One grasp through the sequence, regrasping only where the held grasp cannot do.
 
-    Walks the segments in order. The first contact primitive selects its contacts from
-    ``start`` (the planned placement's). Every later contact primitive first tries the grasp
-    held at that moment (the last contact segment's), then the other grasps already planned:
-    it keeps the first whose match reaches its CFI within ``keep_tolerance`` (fingertip CFI
-    relative error). Otherwise its contacts are selected anew, starting from the held grasp — a
-    planned regrasp. Returns the plan: the grasps (contacts, primitives), the segments' grasp,
-    and each regrasp with why the held grasp could not do (its CFI error).
+    1. Candidate grasps: the human's grasps (:func:`_human_grasps`: primitives that loaded the
+       same pads), in order of first appearance; for each, unless a candidate already serves its
+       representative primitive (most frames) within ``keep_tolerance``, a contact selection
+       for it, started from the previous candidate (the first from the planned placement's
+       contacts). A primitive above ``goal`` on every candidate gets its own selection. Each
+       candidate is scored on every primitive (fingertip CFI relative error, few starts).
+    2. Assignment: each primitive takes a candidate that serves it within ``keep_tolerance``
+       (the first such, i.e. the most shared), then, where several serve, the one its
+       neighbouring contact segments use (fewer changes along the sequence); a primitive no
+       candidate serves takes its best.
+    3. The regrasps are the grasp changes between consecutive contact segments; each records
+       the CFI error the grasp held before would reach (why it was not kept).
     """
-    grasps: list[dict[str, Any]] = []
-    of_prim: dict[int, int] = {}
-    held: int | None = None
-    for seg in sequence.segments:
-        pid = int(seg.primitive)
-        c = chosen.get(pid)
-        if c is None:
-            continue
-        if pid in of_prim:
-            held = of_prim[pid]
-            continue
-        order = ([held] if held is not None else []) + [g for g in range(len(grasps)) if g != held]
-        tried: dict[int, float] = {}
-        for g in order:
-            cs = grasps[g]["contacts"]
+    pids = sorted(chosen, key=lambda q: -max(int(chosen[q].primitive.n_frames), 1))
+    cands: list[ContactSet] = []
+    postures: list[NDArray[np.float64] | None] = []
+    err: list[dict[int, float]] = []
+    own: dict[int, int] = {}
+
+    def score_all(cs: ContactSet) -> dict[int, float]:
+        out = {}
+        for pid in pids:
             try:
-                res = match_on(c, cs)
+                out[pid] = float(match_on(chosen[pid], cs, quick=True).rel_error)
             except InfeasibleTargetError:
-                tried[g] = math.inf
+                out[pid] = math.inf
+        return out
+
+    def add(cs: ContactSet, posture: NDArray[np.float64] | None) -> int:
+        for k, other in enumerate(cands):
+            if other.key == cs.key:
+                return k
+        cands.append(cs)
+        postures.append(posture if posture is not None else (reachable(cs) if reachable else None))
+        err.append(score_all(cs))
+        return len(cands) - 1
+
+    # 1. one candidate per human grasp (in order of first appearance), unless a candidate serves it
+    first_seen = []
+    for sg in sequence.segments:
+        if int(sg.primitive) in chosen and int(sg.primitive) not in first_seen:
+            first_seen.append(int(sg.primitive))
+    human = _human_grasps(chosen, first_seen)
+    base = start
+    for members in human:
+        rep = max(members, key=lambda q: (max(int(chosen[q].primitive.n_frames), 1), -first_seen.index(q)))
+        if err and min(e[rep] for e in err) <= keep_tolerance:
+            continue
+        cs, posture = select_group([chosen[rep]], base)
+        k = add(cs, posture)
+        base = cands[k]
+    for p in pids:
+        if min(e[p] for e in err) > goal:
+            best = int(np.argmin([e[p] for e in err]))
+            cs, posture = select_group([chosen[p]], cands[best])
+            own[p] = add(cs, posture)
+    assign: dict[int, int] = {}
+    for p in pids:
+        options = [g for g in range(len(cands)) if err[g][p] <= keep_tolerance]
+        assign[p] = options[0] if options else int(np.argmin([e[p] for e in err]))
+    contact_segs = [int(sg.primitive) for sg in sequence.segments if int(sg.primitive) in chosen]
+    for _ in range(3):  # follow the neighbours' grasp where another grasp in use serves too
+        in_use = set(assign.values())
+        for p in pids:
+            options = [g for g in in_use if err[g][p] <= keep_tolerance]
+            if len(options) < 2:
                 continue
-            tried[g] = float(res.rel_error)
-            if res.rel_error <= keep_tolerance:
-                c.contacts, c.match, c.posture = cs, res, grasps[g]["posture"]
-                c.extra["held_grasp"] = g
-                of_prim[pid] = g
-                grasps[g]["primitives"].append(pid)
-                break
-        else:
-            select_for(c, grasps[held]["contacts"] if held is not None else start)
-            g = len(grasps)
-            posture = c.posture if c.posture is not None else (reachable(c.contacts) if reachable else None)
-            c.posture = posture
-            grasps.append({"contacts": c.contacts, "posture": posture, "primitives": [pid], "tried": tried})
-            c.extra["held_grasp"] = g
-            of_prim[pid] = g
-        held = of_prim[pid]
-    # the segments' grasps and the regrasps between consecutive contact segments
-    seg_grasp = []
+            votes = dict.fromkeys(options, 0)
+            for k, q in enumerate(contact_segs):
+                if q != p:
+                    continue
+                for nb in (k - 1, k + 1):
+                    if 0 <= nb < len(contact_segs) and contact_segs[nb] != p and assign[contact_segs[nb]] in votes:
+                        votes[assign[contact_segs[nb]]] += 1
+            assign[p] = max(options, key=lambda g: (votes[g], -err[g][p]))
+    for p in pids:
+        g = assign[p]
+        c = chosen[p]
+        c.contacts, c.posture = cands[g], postures[g]
+        c.match = match_on(c, cands[g])
+        c.extra["grasp"] = g
+        c.extra["grasp_cfi_errors"] = {str(k): err[k][p] for k in range(len(cands))}
+    used = sorted(set(assign.values()))
+    # regrasps along the sequence
     regrasps = []
-    last: tuple[int, int, bool] | None = None  # (grasp, segment index, released since)
+    last: tuple[int, int] | None = None
     released = False
+    seg_grasp: list[int | None] = []
     for k, seg in enumerate(sequence.segments):
         pid = int(seg.primitive)
-        g = of_prim.get(pid)
+        g = assign.get(pid)
         seg_grasp.append(g)
         if g is None:
             released = True
             continue
         if last is not None and last[0] != g:
-            prev_pid = int(sequence.segments[last[1]].primitive)
-            err = grasps[last[0]]["contacts"]
-            tried = grasps[g]["tried"].get(last[0])
+            held_err = err[last[0]][pid]
             regrasps.append(
                 {
                     "segment": k,
                     "time_s": float(seg.start),
-                    "from_primitive": prev_pid,
+                    "from_primitive": int(sequence.segments[last[1]].primitive),
                     "to_primitive": pid,
                     "from_grasp": last[0],
                     "to_grasp": g,
                     "through_release": released,
-                    "held_grasp_cfi_error": tried,
+                    "held_grasp_cfi_error": held_err if math.isfinite(held_err) else None,
                     "reason": (
-                        f"primitive {pid} first needed the grasp: on grasp {last[0]} it reaches CFI error "
-                        f"{'n/a' if tried is None else f'{100 * tried:.1f} %'} > {100 * keep_tolerance:.0f} %"
-                        if grasps[g]["primitives"][0] == pid
-                        else f"primitive {pid} was planned on grasp {g}"
+                        f"primitive {pid} on the held grasp {last[0]}: CFI error "
+                        + (f"{100 * held_err:.1f} %" if math.isfinite(held_err) else "infeasible")
+                        + f" > {100 * keep_tolerance:.0f} %"
+                        if held_err > keep_tolerance
+                        else f"primitive {pid} is served by the held grasp {last[0]} too ({100 * held_err:.1f} %) "
+                        f"but its other segments are on grasp {g}"
                     ),
                 }
             )
-            del err
-        last, released = (g, k, False), False
+        last, released = (g, k), False
     return {
         "keep_tolerance": keep_tolerance,
-        "grasps": [
-            {"contacts": list(gr["contacts"].key), "primitives": gr["primitives"],
-             "tried_cfi_error": {str(k): v for k, v in gr["tried"].items()}}
-            for gr in grasps
+        "human_grasps": human,
+        "candidates": [
+            {
+                "contacts": list(cs.key),
+                "cfi_error": {str(p): e[p] for p in pids},
+                "own_of": [p for p, g in own.items() if g == k],
+            }
+            for k, (cs, e) in enumerate(zip(cands, err, strict=True))
         ],
+        "grasps": {str(g): [p for p in pids if assign[p] == g] for g in used},
         "segment_grasp": seg_grasp,
         "n_regrasps": len(regrasps),
         "regrasps": regrasps,
@@ -434,7 +572,7 @@ def make_targets(
     placement: Any = None,
     plan_placement: bool = True,
     hold_grasp: bool = True,
-    keep_tolerance: float = 0.05,
+    keep_tolerance: float = 0.08,
 ) -> ForceTargets:
     """Force targets of every primitive of ``sequence`` for ``hand`` (module docstring).
 
@@ -519,8 +657,8 @@ def make_targets(
         otherwise are contacts selected anew (a planned regrasp, reported in
         ``params["grasp_plan"]``). False: every primitive its own selection.
     keep_tolerance : float
-        Largest fingertip CFI error of the targets on a held grasp (default 5 %: half the 10 %
-        execution goal, the rest left to tracking).
+        Largest fingertip CFI error of the targets on a held grasp (default 8 %: the 10 %
+        execution goal less a margin for tracking).
     """
     if isinstance(hand, str):
         from pbd.robot import load_hand
@@ -536,7 +674,30 @@ def make_targets(
         if placement is None and contacts is None and plan_placement and "contact" in kinds:
             from pbd.targets.placement import plan_placement as _plan
 
-            placement = _plan(hand, lay, prior=_human_prior(sequence), force_scale=_force_scale(sequence), seed=seed)
+            placement = _plan(
+                hand,
+                lay,
+                prior=_human_prior(sequence),
+                force_scale=_force_scale(sequence),
+                seed=seed,
+                score_fn=_demo_score(
+                    sequence,
+                    hand,
+                    lay,
+                    mu,
+                    wrench,
+                    fixture,
+                    f_min,
+                    friction_margin,
+                    cone,
+                    facets,
+                    tangential_weight,
+                    normal_weight,
+                    solver,
+                    search_starts,
+                    seed,
+                ),
+            )
         if placement is not None:
             obj = getattr(placement, "_scene", None)
             if obj is None:
@@ -631,7 +792,8 @@ def make_targets(
         }
         chosen[p.id] = _Choice(p, cfi, s_f, s_t, default, None, None, extra)  # type: ignore[arg-type]
 
-    def select_for(c: _Choice, start: ContactSet) -> None:
+    def select_for(c: _Choice, start: ContactSet, group: list[_Choice] | None = None) -> Any:
+        others = [(g.s_f, g.s_t) for g in (group or []) if g is not c]
         sel = select_contacts(
             lay,
             start,
@@ -646,24 +808,32 @@ def make_targets(
             pad_reachable=reach[1],
             min_active=min_active,
             force_bounds=bounds_of,
-            **match_kwargs,
+            also=others,
+            **dict(match_kwargs, n_starts=search_starts if others else n_starts),
         )
         c.extra["assignments_scored"] = sel.evaluated
-        c.contacts, c.match, c.posture = sel.contacts, sel.match, sel.posture
+        if not others:
+            c.contacts, c.match, c.posture = sel.contacts, sel.match, sel.posture
+        return sel
 
-    def match_on(c: _Choice, cs: ContactSet) -> CfiMatch:
-        res = _match_on(cs, c.s_f, c.s_t, mu, lam, w, lay, match_kwargs)
+    def select_group(group: list[_Choice], start: ContactSet) -> tuple[ContactSet, Any]:
+        sel = select_for(group[0], start, group)
+        return sel.contacts, sel.posture
+
+    def match_on(c: _Choice, cs: ContactSet, quick: bool = False) -> CfiMatch:
+        kw = dict(match_kwargs, n_starts=search_starts) if quick else match_kwargs
+        res = _match_on(cs, c.s_f, c.s_t, mu, lam, w, lay, kw)
         bounds = bounds_of(cs) if bounds_of is not None else None
         if bounds is not None:
             a, lo, hi = bounds
             val = a @ res.forces.reshape(-1)
             if not (np.all(val >= lo - 1e-6) and np.all(val <= hi + 1e-6)):
-                res = _match_on(cs, c.s_f, c.s_t, mu, lam, w, lay, dict(match_kwargs, linear_bounds=bounds))
+                res = _match_on(cs, c.s_f, c.s_t, mu, lam, w, lay, dict(kw, linear_bounds=bounds))
         return res
 
     grasp_plan: dict[str, Any] | None = None
     if chosen and select and hold_grasp:
-        grasp_plan = _plan_grasps(sequence, chosen, default, select_for, match_on, reach[0], keep_tolerance)
+        grasp_plan = _plan_grasps(sequence, chosen, default, select_group, match_on, reach[0], keep_tolerance)
     elif chosen:
         for c in chosen.values():
             if select:

@@ -18,13 +18,16 @@ contact point on its surface for every fingertip:
    outside. Its capacity is the largest normal force the finger can press there within the
    joint torque limits: :math:`F = \min_i \tau_{max,i} / |(J_j^T n)_i|` at that configuration.
    Each finger takes the point of best value — capacity (saturated at ``force_scale``), a short
-   closing from the ``pre_grasp`` tip, and the human prior: the mean force the demonstrator put on the pad under it (the loaded pads are the
-   prior; the CFI's invariance to rotating or permuting the contacts lets any other place do) —
+   closing from the ``pre_grasp`` tip, nearness to the object's middle along its axis, and the
+   human prior: the mean force the demonstrator put on the pad under it (the loaded pads
+   are the prior; the CFI's invariance to rotating or permuting the contacts lets any other place do) —
    fingers in turn, points at least two tip radii apart.
 3. **Pose score.** The weakest finger's value, if the contacts' inward normals can balance (a
-   positive combination of them sums to < 10 % of the force scale); the best pose whose grasp
-   :func:`pbd.robot.grasp_posture.grasp_posture` verifies in MuJoCo (tips on their points, no other
-   contact) wins.
+   positive combination of them sums to < 10 % of the force scale). The best poses are verified
+   in MuJoCo (:func:`pbd.robot.grasp_posture.grasp_posture`: tips on their points, no other
+   contact; IK seeded with the workspace samples), and the first ``evaluate`` verified ones are
+   scored on the demo (``score_fn``: how well the contact primitives' CFI targets are matched on
+   their contacts); the best wins.
 
 The contacts are a starting point: :func:`pbd.targets.select_contacts` then moves fingertips to
 neighbouring pads for each primitive's CFI targets.
@@ -43,7 +46,7 @@ from pbd.sensing.layout import SensorLayout
 from pbd.targets._layout_surface import LayoutSurface
 from pbd.targets.contact_selection import ContactSet
 
-__all__ = ["Placement", "plan_placement", "quat_to_matrix"]
+__all__ = ["Placement", "placement_of", "plan_placement", "quat_to_matrix"]
 
 
 def quat_to_matrix(quat: ArrayLike) -> NDArray[np.float64]:
@@ -115,6 +118,15 @@ class Placement:
         return cls(pos, quat / np.linalg.norm(quat), None, dict(d.get("info") or {}))
 
 
+def placement_of(targets: Any) -> Placement | None:
+    """The placement stored in force targets (``ForceTargets`` or its dict: ``params["placement"]``), or None."""
+    if targets is None:
+        return None
+    params = targets.get("params") if isinstance(targets, dict) else getattr(targets, "params", None)
+    d = (params or {}).get("placement")
+    return None if not d else Placement.from_dict(d, where="targets params.placement")
+
+
 def cage_frame(hand: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The hand's grasp cage (robot config ``[grasp] cage_pos``, ``cage_rpy``): origin (3,), rotation (3, 3)."""
     import pinocchio as pin
@@ -166,6 +178,7 @@ _WORKSPACES: dict[tuple[int, int, int, float], Any] = {}
 
 @dataclass(frozen=True)
 class _Workspace:
+    q: NDArray[np.float64]  # (S, n) sampled postures
     tips: NDArray[np.float64]  # (S, M, 3) tip centres
     jac: NDArray[np.float64]  # (S, M, 3, n)
     margin: NDArray[np.float64]  # (S, M) smallest joint-limit margin of the finger (share of range)
@@ -189,7 +202,7 @@ def _workspace(hand: Any, n: int, seed: int, spread: float = 0.5) -> _Workspace:
         rel = np.minimum(qs - lo, hi - qs) / np.maximum(hi - lo, 1e-12)
         margin = np.stack([rel[:, hand.finger_joints[j]].min(axis=1) for j in range(hand.n_fingers)], axis=1)
         trees = tuple(cKDTree(tips[:, j]) for j in range(hand.n_fingers))
-        _WORKSPACES[key] = _Workspace(tips, jac, margin, trees)
+        _WORKSPACES[key] = _Workspace(qs, tips, jac, margin, trees)
     return _WORKSPACES[key]
 
 
@@ -204,6 +217,36 @@ def _balance_residual(normals: NDArray[np.float64]) -> float:
     return float(np.linalg.norm(normals.T @ a))
 
 
+def _balance(
+    choice: list[int],
+    samples: list[int],
+    values: list[float],
+    caps: list[float],
+    options: list[tuple[Any, Any, Any, Any]],
+    pts: NDArray[np.float64],
+    nrm: NDArray[np.float64],
+    r_tip: float,
+    origin: NDArray[np.float64],
+    radius: float,
+    passes: int,
+) -> tuple[list[int], list[int], list[float], list[float]]:
+    """Coordinate descent on the net wrench of unit inward forces (see ``balance_passes``)."""
+    choice, samples, values, caps = list(choice), list(samples), list(values), list(caps)
+    torque = np.cross(pts - origin, -nrm) / radius  # (P, 3) per unit inward force
+    for _ in range(passes):
+        for j, (cand, s_idx, val, cap) in enumerate(options):
+            others = [c for i, c in enumerate(choice) if i != j]
+            f_rest = -nrm[others].sum(axis=0)
+            t_rest = torque[others].sum(axis=0)
+            cost = np.linalg.norm(f_rest - nrm[cand], axis=1) ** 2 + np.linalg.norm(t_rest + torque[cand], axis=1) ** 2
+            for o in others:
+                cost = np.where(np.linalg.norm(pts[cand] - pts[o], axis=1) < 2.2 * r_tip, np.inf, cost)
+            k = int(np.argmin(cost - 1e-3 * val))
+            if np.isfinite(cost[k]):
+                choice[j], samples[j], values[j], caps[j] = int(cand[k]), int(s_idx[k]), float(val[k]), float(cap[k])
+    return choice, samples, values, caps
+
+
 def plan_placement(
     hand: Any,
     layout: SensorLayout,
@@ -215,13 +258,19 @@ def plan_placement(
     offsets: tuple[float, ...] = (-0.01, 0.0, 0.01),
     axial_offsets: tuple[float, ...] = (-0.0104, 0.0, 0.0104),
     grid_spacing: float = 0.006,
-    workspace_samples: int = 6000,
+    workspace_samples: int = 8000,
     reach_tol: float = 0.004,
     joint_margin: float = 0.05,
-    verify: int = 20,
-    workspace_spread: float = 0.5,
+    verify: int = 48,
+    score_fn: Any = None,
+    evaluate: int = 8,
+    workspace_spread: float = 0.8,
     travel_weight: float = 1.0,
     travel_scale: float = 0.05,
+    centre_weight: float = 0.0,
+    centre_scale: float = 0.04,
+    balance_passes: int = 2,
+    balance_slack: float = 1.0,
     seed: int = 0,
 ) -> Placement:
     """Plan the object's pose in the hand and each fingertip's contact point (module docstring).
@@ -248,11 +297,24 @@ def plan_placement(
         Points the tip reaches by closing little from ``pre_grasp`` are preferred: value
         ``+ travel_weight exp(-travel / travel_scale)`` (a short closing keeps the links where
         the pre-grasp had them, clear of the object).
+    centre_weight, centre_scale : float, [m]
+        Points near the object's middle along its axis are preferred (``+ centre_weight
+        exp(-|axial| / centre_scale)``): short lever arms about the centre (held weight, torques).
+    balance_passes, balance_slack : int, float
+        Passes of the balancing refinement: each finger in turn moves, among its points whose
+        value is within ``balance_slack`` of its best, to the one that best balances unit
+        inward forces at all contacts (net force and net torque / layout radius): the
+        opposing digit goes opposite the others' centroid.
     workspace_spread : float [rad]
         The workspace is sampled within ± this of the ``pre_grasp`` posture (the hand's own
         grasping region; far-off configurations wrap links around the object).
     verify : int
         Best candidate poses checked in MuJoCo (:func:`pbd.robot.grasp_posture.grasp_posture`).
+    score_fn : callable, optional
+        ``score_fn(contacts, scene) -> float`` (lower is better), e.g. how well the demo's CFI
+        targets are matched on the contacts; the first ``evaluate`` verified poses are scored
+        with it and the best wins. None: the first verified pose.
+    evaluate : int
     seed : int
 
     Raises
@@ -282,6 +344,9 @@ def plan_placement(
         if pr.max() > 0:
             pr = pr / pr.max()
             w_prior = np.where(pad_of >= 0, pr[np.maximum(pad_of, 0)], 0.0)
+    axis = object_axis(layout)
+    axial = np.abs((pts - np.asarray(layout.torque_origin, dtype=np.float64)) @ axis)
+    centred = np.exp(-axial / centre_scale)  # contacts near the object's middle along its axis
     ws = _workspace(hand, workspace_samples, seed, workspace_spread)
     pre = hand.posture("pre_grasp") if "pre_grasp" in hand.postures else 0.5 * (hand.lower + hand.upper)
     pre_tips = hand.fingertip_positions(pre)
@@ -305,6 +370,8 @@ def plan_placement(
         wn = nrm @ rot.T
         tip_targets = wp + r_tip * wn
         choice: list[int] = []
+        options: list[tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]]] = []
+        samples: list[int] = []
         values: list[float] = []
         caps: list[float] = []
         ok = True
@@ -330,6 +397,7 @@ def plan_placement(
                 np.minimum(cap / force_scale, 1.0)
                 + prior_weight * w_prior[cand]
                 + travel_weight * np.exp(-closing / travel_scale)
+                + centre_weight * centred[cand]
             )
             for prev in choice:  # tips at least two radii apart
                 value = np.where(np.linalg.norm(pts[cand] - pts[prev], axis=1) < 2.2 * r_tip, -np.inf, value)
@@ -337,30 +405,50 @@ def plan_placement(
             if not np.isfinite(value[k]):
                 ok = False
                 break
+            keep = value >= value[k] - balance_slack
+            options.append((cand[keep], s_idx[keep], value[keep], cap[keep]))
             choice.append(int(cand[k]))
+            samples.append(int(s_idx[k]))
             values.append(float(value[k]))
             caps.append(float(cap[k]))
         if not ok:
             continue
+        if balance_passes:
+            choice, samples, values, caps = _balance(
+                choice, samples, values, caps, options, pts, nrm, r_tip, centre, float(layout.radius), balance_passes
+            )
         resid = _balance_residual(-nrm[choice])
         if resid > 0.1:
             continue
-        scored.append((min(values) + 0.1 * float(np.mean(values)), ia, da, dx, dy, rot, pos, choice, caps))
+        scored.append((min(values) + 0.1 * float(np.mean(values)), ia, da, dx, dy, rot, pos, choice, caps, samples))
     if not scored:
         raise InfeasibleTargetError(
             f"robot {hand.name!r}: no placement of {layout.name!r} in the hand's grasp cage gives every fingertip a "
             f"reachable contact that balances ({len(candidates)} poses tried); check [grasp] cage_pos / cage_rpy"
         )
     scored.sort(key=lambda item: -item[0])
-    failures = []
-    for score, ia, da, dx, dy, rot, pos, choice, caps in scored[:verify]:
-        sensors = tuple(layout.names[pad_of[c]] if pad_of[c] >= 0 and c >= len(pts) - len(pads) else None
-                        for c in choice)
+    # diversify: the best pose of every rotation about the axis first, then the second best, ...
+    rank: dict[int, int] = {}
+    order = []
+    for item in scored:
+        rank[item[1]] = rank.get(item[1], -1) + 1
+        order.append((rank[item[1]], -item[0], len(order)))
+    scored = [scored[k] for _, _, k in sorted(order)]
+    failures: list[str] = []
+    valid: list[tuple[float, Placement]] = []
+    for score, ia, da, dx, dy, rot, pos, choice, caps, samples in scored[:verify]:
+        sensors = tuple(
+            layout.names[pad_of[c]] if pad_of[c] >= 0 and c >= len(pts) - len(pads) else None for c in choice
+        )
         cs = ContactSet(tuple(hand.fingertips), sensors, pts[choice], -nrm[choice])
         quat = _matrix_to_quat(rot)
         scene = build_scene(hand, layout, fixture="fixed", object_pose=(pos, quat))
         try:
-            grasp_posture(hand, scene, contact_specs(hand, cs))
+            q_seed = ws.q[samples[0]].copy()
+            for j, smp in enumerate(samples):
+                cols = hand.finger_joints[j]
+                q_seed[cols] = ws.q[smp][cols]
+            grasp_posture(hand, scene, contact_specs(hand, cs), extra_starts=[q_seed], restarts=3)
         except InfeasibleTargetError as exc:
             failures.append(str(exc)[:160])
             continue
@@ -375,7 +463,17 @@ def plan_placement(
         }
         placement = Placement(pos, quat, cs, info)
         object.__setattr__(placement, "_scene", scene)
-        return placement
+        if score_fn is None:
+            return placement
+        fit = float(score_fn(cs, scene))
+        info["demo_score"] = fit
+        valid.append((fit, placement))
+        if len(valid) >= evaluate:
+            break
+    if valid:
+        best = min(range(len(valid)), key=lambda k: (valid[k][0], k))
+        valid[best][1].info["demo_scores"] = [v[0] for v in valid]
+        return valid[best][1]
     raise InfeasibleTargetError(
         f"robot {hand.name!r}: none of the {min(verify, len(scored))} best placements of {layout.name!r} passed the "
         f"MuJoCo grasp check (e.g. {failures[:2]})"
