@@ -234,9 +234,11 @@ def _demo_score(
     n_starts: int,
     seed: int,
 ) -> Any:
-    """``score(contacts, scene)`` for :func:`pbd.targets.placement.plan_placement`: the frame-weighted
-    mean over the contact primitives of their fingertip CFI error on ``contacts`` (each clipped at
-    30 %; few starts), all fingertips pressing."""
+    """``score(contacts, placement, q)`` for :func:`pbd.targets.placement.plan_placement`: the
+    frame-weighted mean over the contact primitives of their fingertip CFI error on ``contacts``
+    (few starts, all fingertips pressing) + 0.05 × the largest tangential share of a force (slip
+    risk) + the excess of the static joint torques at ``q`` over 90 % of the limits; each primitive's
+    term clipped at 0.3."""
     prims = [p for p in sequence.primitives if p.kind == "contact"]
     moments = [target_moments(p)[:2] for p in prims]
     weights = np.array([max(int(p.n_frames), 1) for p in prims], dtype=np.float64)
@@ -244,7 +246,9 @@ def _demo_score(
     if isinstance(wrench, str) and wrench == "weight" and mass is None and fixture != "free":
         wrench = "zero"
 
-    def score(cs: ContactSet, scene: Any) -> float:
+    limit = np.asarray(hand.torque_limit, dtype=np.float64)
+
+    def score(cs: ContactSet, scene: Any, q: Any = None) -> float:
         w = task_wrench(wrench, None if mass is None else float(mass), hand, scene)
         errs = []
         for s_f, s_t in moments:
@@ -271,7 +275,14 @@ def _demo_score(
                         free=FIXTURE_FREE_COMPONENTS[fixture],
                     ),
                 )
-                errs.append(min(float(r.rel_error), 0.3))
+                value = float(r.rel_error)
+                fn = np.einsum("mj,mj->m", r.forces, cs.normals)
+                ft = np.linalg.norm(r.forces - fn[:, None] * cs.normals, axis=1)
+                value += 0.05 * float(np.max(ft / np.maximum(fn, 1e-9)))  # tangential share: slip risk
+                if q is not None:  # joint torques beyond 90 % of the limits at the sampled posture
+                    tau = joint_torques(hand, q, cs.points, r.forces, obj=scene)
+                    value += max(0.0, float(np.max(np.abs(tau) / limit)) - 0.9)
+                errs.append(min(value, 0.3))
             except InfeasibleTargetError:
                 errs.append(0.3)
         return float(np.sum(weights * np.asarray(errs)) / weights.sum()) if errs else 0.0
@@ -326,7 +337,8 @@ def _plan_grasps(
     1. Candidate grasps: the human's grasps (:func:`_human_grasps`: primitives that loaded the
        same pads), in order of first appearance; for each, unless a candidate already serves its
        representative primitive (most frames) within ``keep_tolerance``, a contact selection
-       for it, started from the previous candidate (the first from the planned placement's
+       for all its primitives at once (an assignment scores its worst primitive), started from
+       the previous candidate (the first from the planned placement's
        contacts). A primitive above ``goal`` on every candidate gets its own selection. Each
        candidate is scored on every primitive (fingertip CFI relative error, few starts).
     2. Assignment: each primitive takes a candidate that serves it within ``keep_tolerance``
@@ -371,7 +383,8 @@ def _plan_grasps(
         rep = max(members, key=lambda q: (max(int(chosen[q].primitive.n_frames), 1), -first_seen.index(q)))
         if err and min(e[rep] for e in err) <= keep_tolerance:
             continue
-        cs, posture = select_group([chosen[rep]], base)
+        group = [chosen[rep]] + [chosen[q] for q in members if q != rep]
+        cs, posture = select_group(group, base)
         k = add(cs, posture)
         base = cands[k]
     for p in pids:
