@@ -345,9 +345,11 @@ def grasp_posture(
 def default_prism_contacts(hand: HandModel, layout: SensorLayout) -> list[ContactSpec]:
     """A contact set for ``hand`` on the prism ``layout`` that :func:`grasp_posture` reaches.
 
-    The robot config's ``[grasp] default_contacts`` (finger -> pad) when present; otherwise, for
-    each finger, the pad nearest to its ``pre_grasp`` fingertip among pads facing it (outward
-    normal towards the tip), each pad used once.
+    The robot config's ``[grasp] default_contacts`` (finger -> pad) when present; otherwise the
+    pads :func:`pbd.targets.placement.plan_placement` chooses at the scene's default pose (the
+    hand's grasp cage, no shift; pad centres only; verified in MuJoCo); if that fails, for each
+    finger the pad nearest to its ``pre_grasp`` fingertip among pads facing it (outward normal
+    towards the tip), each pad used once.
     """
     table = hand.config.raw.get("grasp", {}).get("default_contacts")
     if table:
@@ -358,6 +360,14 @@ def default_prism_contacts(hand: HandModel, layout: SensorLayout) -> list[Contac
         return contacts
     if "pre_grasp" not in hand.postures:
         raise SceneError(f"robot {hand.name!r} has neither [grasp] default_contacts nor a pre_grasp posture")
+    try:  # the planner's pad contacts at the scene's default pose (the hand's grasp cage)
+        from pbd.targets.placement import plan_placement
+
+        planned = plan_placement(hand, layout, angles=1, offsets=(0.0,), axial_offsets=(0.0,), grid_spacing=None)
+        if planned.contacts is not None and all(s is not None for s in planned.contacts.sensors):
+            return [ContactSpec(f, str(p)) for f, p in zip(hand.fingers, planned.contacts.sensors, strict=True)]
+    except InfeasibleTargetError:
+        pass
     pos, rot = _object_pose(hand, layout)
     pads = np.asarray(layout.positions) @ rot.T + pos
     normals = np.asarray(layout.normals) @ rot.T

@@ -217,6 +217,37 @@ def _force_scale(sequence: PrimitiveSequence) -> float:
     return best
 
 
+def _choose_placement(
+    hand: Any, lay: SensorLayout, prior: Any, force_scale: float, seed: int, score: Any, plan: Any
+) -> Any:
+    """The hand's own preferred grasp — its grasp cage pose with pad-centre contacts — when it
+    serves the demo (score ≤ 0.15 before contact selection, which then refines it), else the better, on the demo's score, of it and the
+    placement searched around the cage."""
+    good = 0.15
+    found = []
+    for kwargs in ({"angles": 1, "offsets": (0.0,), "axial_offsets": (0.0,), "grid_spacing": None}, {}):
+        if found and found[0][0] <= good:
+            break
+        try:
+            pl = plan(hand, lay, prior=prior, force_scale=force_scale, seed=seed, score_fn=score, **kwargs)
+        except InfeasibleTargetError as exc:
+            found.append((math.inf, None, str(exc)))
+            continue
+        value = pl.info.get("demo_score")
+        value = float(score(pl.contacts, pl)) if value is None else float(value)
+        pl.info["demo_score"] = value
+        pl.info["kind"] = "searched around the grasp cage" if not kwargs else "grasp cage, pad centres"
+        found.append((value, pl, ""))
+    best = min(found, key=lambda item: item[0])
+    if best[1] is None:
+        raise InfeasibleTargetError(f"placement: {found[0][2]}")
+    names = ("grasp cage", "searched")
+    best[1].info["alternatives"] = {
+        names[k]: (None if not math.isfinite(v) else v) for k, (v, _, _) in enumerate(found)
+    }
+    return best[1]
+
+
 def _demo_score(
     sequence: PrimitiveSequence,
     hand: Any,
@@ -687,13 +718,13 @@ def make_targets(
         if placement is None and contacts is None and plan_placement and "contact" in kinds:
             from pbd.targets.placement import plan_placement as _plan
 
-            placement = _plan(
+            placement = _choose_placement(
                 hand,
                 lay,
-                prior=_human_prior(sequence),
-                force_scale=_force_scale(sequence),
-                seed=seed,
-                score_fn=_demo_score(
+                _human_prior(sequence),
+                _force_scale(sequence),
+                seed,
+                _demo_score(
                     sequence,
                     hand,
                     lay,
@@ -710,6 +741,7 @@ def make_targets(
                     search_starts,
                     seed,
                 ),
+                _plan,
             )
         if placement is not None:
             obj = getattr(placement, "_scene", None)

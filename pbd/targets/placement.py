@@ -257,7 +257,7 @@ def plan_placement(
     angles: int = 24,
     offsets: tuple[float, ...] = (-0.01, 0.0, 0.01),
     axial_offsets: tuple[float, ...] = (-0.0104, 0.0, 0.0104),
-    grid_spacing: float = 0.006,
+    grid_spacing: float | None = 0.006,
     workspace_samples: int = 8000,
     reach_tol: float = 0.004,
     joint_margin: float = 0.05,
@@ -289,8 +289,8 @@ def plan_placement(
         Weight of the prior against the (saturated, 0-1) capacity.
     angles, offsets, axial_offsets : candidate poses (rotations about the axis over 360°,
         shifts [m] across and along the axis).
-    grid_spacing : float [m]
-        Spacing of the candidate surface points.
+    grid_spacing : float [m] or None
+        Spacing of the candidate surface points (None: the pad centres only).
     workspace_samples, reach_tol, joint_margin : the fingers' sampled workspace, the distance [m]
         a sample may be from a tip target, the joint-limit margin (share of the range) required.
     travel_weight, travel_scale : float, [m]
@@ -302,9 +302,8 @@ def plan_placement(
         exp(-|axial| / centre_scale)``): short lever arms about the centre (held weight, torques).
     balance_passes, balance_slack : int, float
         Passes of the balancing refinement: each finger in turn moves, among its points whose
-        value is within ``balance_slack`` of its best, to the one that best balances unit
-        inward forces at all contacts (net force and net torque / layout radius): the
-        opposing digit goes opposite the others' centroid.
+        value is within ``balance_slack`` of its best, to the one where unit inward forces at
+        all contacts balance best (net force, net torque / the layout radius).
     workspace_spread : float [rad]
         The workspace is sampled within ± this of the ``pre_grasp`` posture (the hand's own
         grasping region; far-off configurations wrap links around the object).
@@ -327,7 +326,10 @@ def plan_placement(
     from pbd.targets.contact_selection import contact_specs
 
     surface = LayoutSurface.from_layout(layout)
-    pts, nrm, _ = surface.grid(grid_spacing)
+    if grid_spacing is None:  # pad centres only
+        pts, nrm = np.zeros((0, 3)), np.zeros((0, 3))
+    else:
+        pts, nrm, _ = surface.grid(grid_spacing)
     pads = np.asarray(layout.positions, dtype=np.float64)
     pts = np.concatenate([pts, pads])
     nrm = np.concatenate([nrm, np.asarray(layout.normals, dtype=np.float64)])
