@@ -442,9 +442,16 @@ def _add_world(spec: mujoco.MjSpec, hand: HandModel, floor: bool, object_pos: ND
     spec.visual.global_.offheight = 960
 
 
-def _add_glove_mug(spec: mujoco.MjSpec, hand: HandModel, layout: SensorLayout, fixture: str,
-                   hinge_damping: float, settings: ContactSettings, floor: bool,
-                   pose: tuple[NDArray[np.float64], NDArray[np.float64]]) -> ObjectReplica:
+def _add_glove_mug(
+    spec: mujoco.MjSpec,
+    hand: HandModel,
+    layout: SensorLayout,
+    fixture: str,
+    hinge_damping: float,
+    settings: ContactSettings,
+    floor: bool,
+    pose: tuple[NDArray[np.float64], NDArray[np.float64]],
+) -> ObjectReplica:
     """The mug of the glove tasks (:mod:`pbd.robot.mug`), handle away from the fingertips and palm."""
     cfg = hand.config
     pos, quat = pose

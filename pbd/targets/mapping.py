@@ -221,7 +221,8 @@ def _choose_placement(
     hand: Any, lay: SensorLayout, prior: Any, force_scale: float, seed: int, score: Any, plan: Any
 ) -> Any:
     """The hand's own preferred grasp — its grasp cage pose with pad-centre contacts — when it
-    serves the demo (score ≤ 0.15 before contact selection, which then refines it), else the better, on the demo's score, of it and the
+    serves the demo (score ≤ 0.15 before contact selection, which then refines it), else the
+    better, on the demo's score, of it and the
     placement searched around the cage."""
     good = 0.15
     found = []
