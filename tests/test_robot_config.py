@@ -34,7 +34,7 @@ def test_package_urdf_resolved_through_installed_package() -> None:
     cfg = load_robot_config("allegro_right")
     assert cfg.urdf_path.name == "allegro_right_hand.urdf"
     assert "example-robot-data" in str(cfg.urdf_path)
-    np.testing.assert_allclose(cfg.object_pos, [0.075, -0.01038, 0.025])
+    np.testing.assert_allclose(cfg.raw["grasp"]["cage_pos"], [0.075, -0.01038, 0.025])
 
 
 def test_path_to_toml_accepted(tmp_path) -> None:

@@ -11,6 +11,7 @@ import pytest
 from pbd.errors import SceneError
 from pbd.robot import (
     CONTACT_SETTINGS,
+    ContactSpec,
     build_scene,
     contact_targets,
     default_prism_contacts,
@@ -103,7 +104,7 @@ def test_object_pose_and_frames(allegro) -> None:
     cfg = allegro.hand.config
     pose = allegro.object_pose
     assert pose.shape == (7,)
-    np.testing.assert_allclose(pose[:3], cfg.object_pos, atol=1e-12)
+    np.testing.assert_allclose(pose[:3], cfg.raw["grasp"]["cage_pos"], atol=1e-12)  # default: the grasp cage
     assert np.linalg.norm(pose[3:]) == pytest.approx(1.0)
     pts = allegro.world_points(LAYOUT.positions)
     np.testing.assert_allclose(allegro.object_points(pts), LAYOUT.positions, atol=1e-12)
@@ -191,9 +192,12 @@ def test_free_object_held_by_balanced_forces(name: str) -> None:
     tips along the faces (trifinger: the prism then sinks ~20 mm in 2 s)."""
     import scipy.optimize
 
+    # the scene's physics with a grasp known to balance at the hand's cage pose: Allegro's fingers
+    # on the top face, the thumb under their centroid; the trifinger's tips on alternate faces
+    pads = {"allegro_right": ("f4p7", "f4p5", "f4p3", "f1p5"), "trifinger": ("f0p5", "f2p5", "f4p5")}[name]
     scene = build_scene(name, LAYOUT, fixture="free")
+    contacts = [ContactSpec(f, p) for f, p in zip(scene.hand.fingers, pads, strict=True)]
     hand = scene.hand
-    contacts = default_prism_contacts(hand, LAYOUT)
     scene.set_q(grasp_posture(hand, scene, contacts))
     fingers, points, normals, _ = contact_targets(hand, scene, contacts)
     weight = np.array([0.0, 0.0, LAYOUT.object["mass"] * 9.81])
