@@ -41,12 +41,17 @@ def test_contact_set_from_pads(prism) -> None:
         ContactSet.from_pads(prism, ("a",), ("f9p9",))
 
 
-def test_default_contact_set_is_the_robot_config(prism) -> None:
+def test_default_contact_set_is_the_planned_pads_at_the_cage(prism) -> None:
+    """The robot config names no pads: the default set is the planner's pad-centre grasp at the
+    hand's grasp-cage pose (pbd.robot.default_prism_contacts), one distinct pad per finger."""
+    from pbd.robot.grasp_posture import default_prism_contacts
+
     hand = load_hand("allegro_right")
+    assert "default_contacts" not in hand.config.raw.get("grasp", {})
     cs = default_contact_set(hand, prism)
-    table = hand.config.raw["grasp"]["default_contacts"]
     assert cs.fingertips == hand.fingertips
-    assert cs.sensors == tuple(table[f] for f in hand.fingers)
+    assert cs.sensors == tuple(c.pad for c in default_prism_contacts(hand, prism))
+    assert len(set(cs.sensors)) == hand.n_fingers and all(s in prism.names for s in cs.sensors)
 
 
 def test_search_finds_the_assignment_that_produced_the_target(prism) -> None:

@@ -15,6 +15,7 @@ from pbd.robot import load_hand
 from pbd.sensing import matsuo_prism
 from pbd.targets import TARGETS_SCHEMA, ForceTargets, make_targets, object_pose, weight_wrench
 from pbd.targets.mapping import FIXTURE_FREE_COMPONENTS
+from pbd.targets.placement import placement_of
 
 MU_INNER = 0.8 * 0.8 * math.cos(math.pi / 8)  # make_targets: friction_margin 0.8
 
@@ -143,7 +144,7 @@ def test_free_fixture_imposes_the_weight(hand) -> None:
     seq = _sequence([_pad_primitive(0, {"f4p7": 6.0, "f4p4": 5.0, "f1p6": 6.0, "f1p4": 5.0})])
     ft = make_targets(seq, hand, fixture="free", select=False, check_posture=False, n_starts=4)
     t = ft.for_primitive(0)
-    w = weight_wrench(0.253, object_pose(hand)[1])
+    w = weight_wrench(0.253, object_pose(hand, placement_of(ft))[1])  # at the planned placement
     np.testing.assert_allclose(grasp_matrix(t.points) @ t.forces.reshape(-1), w, atol=1e-6)
     np.testing.assert_allclose(t.extra["task_wrench"], w)
     assert FIXTURE_FREE_COMPONENTS["free"] == ()
@@ -261,7 +262,7 @@ def test_screw_demo_targets_on_the_trifinger_within_its_torque_limits() -> None:
             continue
         t = aware.for_primitive(p.id)
         assert t.cfi_rel_error < 0.05, (t.sensors, t.cfi_target, t.cfi_achieved)
-        tau = joint_torques(tri, t.posture, t.points, t.forces)
+        tau = joint_torques(tri, t.posture, t.points, t.forces, obj=placement_of(aware))
         assert np.max(np.abs(tau) / tri.torque_limit) <= 0.9 + 1e-6
         assert t.extra["max_torque_ratio"] == pytest.approx(np.max(np.abs(tau) / tri.torque_limit))
         assert t.cfi_rel_error < plain.for_primitive(p.id).cfi_rel_error

@@ -366,7 +366,7 @@ def default_prism_contacts(hand: HandModel, layout: SensorLayout) -> list[Contac
         planned = plan_placement(hand, layout, angles=1, offsets=(0.0,), axial_offsets=(0.0,), grid_spacing=None)
         if planned.contacts is not None and all(s is not None for s in planned.contacts.sensors):
             return [ContactSpec(f, str(p)) for f, p in zip(hand.fingers, planned.contacts.sensors, strict=True)]
-    except InfeasibleTargetError:
+    except (InfeasibleTargetError, SceneError):  # unreachable, or no replica to verify on
         pass
     pos, rot = _object_pose(hand, layout)
     pads = np.asarray(layout.positions) @ rot.T + pos

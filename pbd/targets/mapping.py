@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pbd.errors import ConfigError, InfeasibleTargetError, LayoutError
+from pbd.errors import ConfigError, InfeasibleTargetError, LayoutError, SceneError
 from pbd.primitives import Primitive, PrimitiveSequence
 from pbd.sensing.layout import SensorLayout
 from pbd.targets.cfi_matching import CfiMatch, MatchMode, target_moments
@@ -217,6 +217,14 @@ def _force_scale(sequence: PrimitiveSequence) -> float:
     return best
 
 
+def _no_placement(exc: Exception) -> None:
+    """No placement could be planned (e.g. no MuJoCo replica of the object): the robot config's default."""
+    import warnings
+
+    warnings.warn(f"placement not planned ({exc}); using the robot config's default object pose", stacklevel=3)
+    return None
+
+
 def _choose_placement(
     hand: Any, lay: SensorLayout, prior: Any, force_scale: float, seed: int, score: Any, plan: Any
 ) -> Any:
@@ -231,6 +239,8 @@ def _choose_placement(
             break
         try:
             pl = plan(hand, lay, prior=prior, force_scale=force_scale, seed=seed, score_fn=score, **kwargs)
+        except SceneError as exc:  # no replica of this object to verify grasps on: the config's default
+            return _no_placement(exc)
         except InfeasibleTargetError as exc:
             found.append((math.inf, None, str(exc)))
             continue
@@ -695,7 +705,9 @@ def make_targets(
         (:func:`pbd.targets.placement.plan_placement`); default planned for this demo when
         ``plan_placement`` (the robot config's scene pose and default contacts otherwise).
     plan_placement : bool
-        Plan the placement when none is given (default True).
+        Plan the placement when none is given (default True; needs ``check_posture``: the
+        candidate grasps are verified in MuJoCo). Without a MuJoCo replica of the object the
+        robot config's default pose is used (a warning says so).
     hold_grasp : bool
         One grasp through the sequence (:func:`_plan_grasps`): a contact primitive keeps the
         grasp held before it when that grasp reaches its CFI within ``keep_tolerance``; only
@@ -716,7 +728,7 @@ def make_targets(
     on_prism = "contact" in kinds or ("tactile" not in kinds)
     obj: Any = None  # the placed object (a fixed scene at the planned pose)
     if on_prism:
-        if placement is None and contacts is None and plan_placement and "contact" in kinds:
+        if placement is None and contacts is None and plan_placement and check_posture and "contact" in kinds:
             from pbd.targets.placement import plan_placement as _plan
 
             placement = _choose_placement(
