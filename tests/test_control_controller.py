@@ -280,13 +280,14 @@ def test_closed_loop_mujoco_grasp_tracks_commanded_forces(hand):
     import mujoco
 
     from pbd.control import optimal_contact_forces
-    from pbd.robot.grasp_posture import contact_targets, default_prism_contacts, grasp_posture
+    from pbd.robot.grasp_posture import ContactSpec, contact_targets, grasp_posture
     from pbd.robot.scene import build_scene
     from pbd.sensing import matsuo_prism
 
     layout = matsuo_prism()
     scene = build_scene(hand, layout, fixture="free")
-    contacts = default_prism_contacts(hand, layout)
+    # a grasp known to balance at the hand's cage pose (fingers on top, thumb under their centroid)
+    contacts = [ContactSpec(f, p) for f, p in zip(hand.fingers, ("f4p7", "f4p5", "f4p3", "f1p5"), strict=True)]
     q0 = grasp_posture(hand, scene, contacts)
     fingers, points, outward, _ = contact_targets(hand, scene, contacts)
     order = np.argsort(fingers)
@@ -498,13 +499,14 @@ def test_integral_force_feedback_removes_the_joint_friction_error_in_mujoco(hand
     import mujoco
 
     from pbd.control import optimal_contact_forces
-    from pbd.robot.grasp_posture import contact_targets, default_prism_contacts, grasp_posture
+    from pbd.robot.grasp_posture import ContactSpec, contact_targets, grasp_posture
     from pbd.robot.scene import build_scene
     from pbd.sensing import matsuo_prism
 
     layout = matsuo_prism()
     scene = build_scene(hand, layout, fixture="fixed")
-    contacts = default_prism_contacts(hand, layout)
+    # a grasp known to balance at the hand's cage pose (fingers on top, thumb under their centroid)
+    contacts = [ContactSpec(f, p) for f, p in zip(hand.fingers, ("f4p7", "f4p5", "f4p3", "f1p5"), strict=True)]
     q0 = grasp_posture(hand, scene, contacts)
     fingers, points, outward, _ = contact_targets(hand, scene, contacts)
     order = np.argsort(fingers)
