@@ -14,7 +14,7 @@ from pbd.evaluation import force_tracking, grasp_health
 from pbd.execution import PHASE_KINDS, ContactReader, build_schedule, execute, offset_posture
 from pbd.primitives import Primitive, PrimitiveSequence, Segment
 from pbd.robot import load_hand
-from pbd.robot.grasp_posture import default_prism_contacts, grasp_posture
+from pbd.robot.grasp_posture import ContactSpec, grasp_posture
 from pbd.robot.scene import build_scene
 from pbd.sensing import matsuo_prism
 
@@ -26,7 +26,8 @@ def setup():
     hand = load_hand("trifinger")
     layout = matsuo_prism()
     scene = build_scene(hand, layout, fixture="hinge", hinge_damping=0.05)
-    contacts = default_prism_contacts(hand, layout)
+    # three tips on alternate faces, the grasp the trifinger's cage was designed around
+    contacts = [ContactSpec(f, p) for f, p in zip(hand.fingers, ("f0p5", "f2p5", "f4p5"), strict=True)]
     q = grasp_posture(hand, scene, contacts)
     m = hand.n_fingers
     pts, nrm, act = np.zeros((m, 3)), np.zeros((m, 3)), np.zeros(m, bool)

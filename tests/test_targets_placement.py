@@ -207,3 +207,27 @@ def test_grasp_plan_keeps_the_held_grasp_and_regrasps_where_it_cannot() -> None:
     assert chosen[1].contacts is grasp_a and chosen[2].contacts is grasp_a and chosen[3].contacts is grasp_b
     assert plan["segment_grasp"] == [0, 0, 0, 1, 0]
     assert math.isclose(plan["keep_tolerance"], 0.08)
+
+
+def test_report_section_lists_contacts_and_regrasps() -> None:
+    from pbd.evaluation.grasp_plan import plan_markdown, plan_summary
+
+    params = {
+        "placement": {
+            "pos": [0.075, -0.01, 0.025],
+            "quat_wxyz": [1.0, 0.0, 0.0, 0.0],
+            "info": {"kind": "searched", "where": {"index": "face 4 at (u +51.9, v -0.0) mm (pad f4p7)"}},
+        },
+        "grasp_plan": {
+            "human_grasps": [[1], [2]],
+            "grasps": {"0": [1], "1": [2]},
+            "n_regrasps": 1,
+            "regrasps": [{"time_s": 3.5, "from_primitive": 1, "to_primitive": 2, "reason": "CFI error 18.9 % > 8 %"}],
+        },
+    }
+    plan = plan_summary({"params": params})
+    md = "\n".join(plan_markdown(plan))
+    assert "| index | face 4 at (u +51.9, v -0.0) mm (pad f4p7) |" in md
+    assert "**1 planned regrasps**" in md and "| 3.50 | 1 → 2 | CFI error 18.9 % > 8 % |" in md
+    assert "(75.0, -10.0, 25.0) mm" in md
+    assert plan_summary({"params": {}}) is None and plan_markdown(None) == []

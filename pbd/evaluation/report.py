@@ -31,6 +31,7 @@ from pbd._io import atomic_write_bytes, atomic_write_json, check_output_path, re
 from pbd.errors import ModelFormatError
 from pbd.evaluation.cfi_fidelity import cfi_fidelity
 from pbd.evaluation.grasp_health import grasp_health
+from pbd.evaluation.grasp_plan import plan_markdown, plan_summary
 from pbd.evaluation.roundtrip import roundtrip
 from pbd.evaluation.tracking import force_tracking
 
@@ -161,6 +162,7 @@ def evaluate(
             "control_rate": meta.get("control_rate"),
             "schedule": meta.get("schedule"),
         },
+        "plan": plan_summary(targets),
         "_demo_strip": demo_strip,
     }
 
@@ -273,6 +275,7 @@ def render_markdown(report: dict[str, Any], figures: dict[str, str]) -> str:
         ]
     else:
         lines += ["No segmentation model given: round trip skipped.", ""]
+    lines += plan_markdown(report.get("plan"))
     if "video" in figures:
         lines += ["## Video", "", f"[{figures['video']}]({figures['video']})", ""]
     return "\n".join(lines) + "\n"
