@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from pbd.cli import main
@@ -33,4 +35,5 @@ def test_robots_listing(capsys: pytest.CaptureFixture[str]) -> None:
     assert {"allegro_left", "allegro_right", "trifinger"} <= set(names)
     assert main(["robots", "trifinger"]) == 0
     text = capsys.readouterr().out
-    assert "finger0->f0p5" in text and "finger0_upper_joint" in text
+    # the planner's pad contacts at the hand's grasp cage (the TOML names no pads)
+    assert re.search(r"finger0->f\dp\d", text) and "finger0_upper_joint" in text
