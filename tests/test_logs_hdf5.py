@@ -254,3 +254,17 @@ def test_hand_written_file_with_json_string_datasets(tmp_path):
     with pytest.raises(LogFormatError, match=r"hand\.h5: dataset '/layout' is not valid UTF-8 JSON") as info:
         load(p)
     assert len(str(info.value)) < 400 and "uint8" in str(info.value)
+
+
+def test_size_cap_follows_physical_memory_and_env(monkeypatch):
+    """The cap is half the machine's memory in float64 elements (never below 2**28); the env sets it."""
+    from pbd.logs import hdf5
+
+    monkeypatch.delenv("PBD_MAX_ELEMENTS", raising=False)
+    monkeypatch.setattr(hdf5, "_physical_memory", lambda: 24 * 2**30)
+    assert hdf5._max_elements() == 24 * 2**30 // 16
+    assert hdf5._max_elements() > 1_800_000 * 360  # a 1-hour 500 Hz glove log
+    monkeypatch.setattr(hdf5, "_physical_memory", lambda: 0)
+    assert hdf5._max_elements() == hdf5.MAX_ELEMENTS
+    monkeypatch.setenv("PBD_MAX_ELEMENTS", "1000")
+    assert hdf5._max_elements() == 1000

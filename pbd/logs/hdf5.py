@@ -164,8 +164,10 @@ def save(
 
 
 MAX_ELEMENTS = 2**28
-"""Largest dataset :func:`load` reads, in elements (2**28 float64 = 2 GiB); a file declaring more is refused
-before anything is allocated (``PBD_MAX_ELEMENTS`` overrides it)."""
+"""Smallest cap on a dataset :func:`load` reads, in elements (2**28 float64 = 2 GiB). The cap in force is
+the larger of this and the elements whose float64 copy takes half the machine's physical memory (a 1-hour
+500 Hz × 360 glove log, 6.5e8 elements, loads on a 24 GiB machine); a file declaring more is refused
+before anything is allocated. ``PBD_MAX_ELEMENTS`` sets the cap outright."""
 
 MAX_JSON_BYTES = 64 * 2**20
 """Largest ``/layout`` or ``/meta`` document [bytes]."""
@@ -173,11 +175,20 @@ MAX_JSON_BYTES = 64 * 2**20
 _NUMERIC = "fiub"
 
 
-def _max_elements() -> int:
+def _physical_memory() -> int:
+    """Physical memory of this machine [bytes], 0 where the OS does not say."""
     try:
-        return int(os.environ.get("PBD_MAX_ELEMENTS", MAX_ELEMENTS))
-    except ValueError:
-        return MAX_ELEMENTS
+        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, OSError, ValueError):
+        return 0
+
+
+def _max_elements() -> int:
+    """The dataset-size cap in force (:data:`MAX_ELEMENTS`)."""
+    try:
+        return int(os.environ["PBD_MAX_ELEMENTS"])
+    except (KeyError, ValueError):
+        return max(MAX_ELEMENTS, _physical_memory() // 16)
 
 
 def _dataset(
