@@ -208,37 +208,7 @@ def add_prism_replica(
         group=1,
     )
 
-    sites, sensors = [], []
-    for i, name in enumerate(layout.names):
-        p = np.asarray(layout.positions[i], dtype=np.float64)
-        n = np.asarray(layout.normals[i], dtype=np.float64)
-        site = f"pad_{name}"
-        pad_quat = list(_quat_z_to(n))
-        body.add_site(
-            name=site,
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[pad_r, PAD_SITE_HALF_HEIGHT, 0.0],
-            pos=list(p),
-            quat=pad_quat,
-            rgba=[0.15, 0.15, 0.15, 0.3],
-            group=4,  # the sensing volume; hidden by default
-        )
-        body.add_geom(  # what a pad looks like: a thin dark disc on the face (no collision, no mass)
-            name=f"padvis_{name}",
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[pad_r, 0.0003, 0.0],
-            pos=list(p),
-            quat=pad_quat,
-            contype=0,
-            conaffinity=0,
-            density=0.0,
-            rgba=[0.12, 0.12, 0.12, 1.0],
-            group=2,
-        )
-        sensor = f"touch_{name}"
-        spec.add_sensor(name=sensor, type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site)
-        sites.append(site)
-        sensors.append(sensor)
+    sites, sensors = _add_pads(spec, body, layout, pad_r)
     return ObjectReplica(
         body=OBJECT_BODY,
         joint=joint_name,
