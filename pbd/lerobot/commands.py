@@ -68,8 +68,8 @@ def _cmd_import_lerobot(args: argparse.Namespace) -> int:
     from pbd._io import check_output_path
     from pbd.lerobot.reader import read_lerobot
     from pbd.lerobot.video import extract_video
-    from pbd.logs.commands import reference_layout
     from pbd.logs.hdf5 import save
+    from pbd.logs.reference import reference_layout
 
     layout = reference_layout(args.layout) if args.layout is not None else None
     episodes = read_lerobot(args.dir, layout=layout, feature=args.feature)

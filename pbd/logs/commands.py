@@ -11,42 +11,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pbd._command_io import command_io
-from pbd.errors import ConfigError
 
 if TYPE_CHECKING:  # the CLI imports numpy, h5py and the loaders only when a handler runs (lazy start-up)
     from pbd.logs.demo_log import DemoLog
-    from pbd.sensing.layout import SensorLayout
 
-__all__ = ["reference_layout", "register"]
-
-REFERENCE_LAYOUTS = ("prism", "glove")
-
-
-def reference_layout(name_or_path: str) -> SensorLayout:
-    """``prism`` / ``glove`` -> the reference device; a ``.json`` path -> that layout; a ``.h5`` log -> its layout."""
-    key = name_or_path.strip().lower()
-    if key in ("prism", "matsuo-prism", "matsuo_prism"):
-        from pbd.sensing.prism import matsuo_prism
-
-        return matsuo_prism()
-    if key in ("glove", "tekscan-grip-glove", "tekscan_grip_glove"):
-        try:
-            from pbd.sensing.glove import tekscan_grip_glove  # type: ignore[import-not-found,unused-ignore]
-        except ImportError:
-            raise ConfigError("layout 'glove': the Tekscan glove device is not available in this build") from None
-        return tekscan_grip_glove()
-    p = Path(name_or_path)
-    if p.suffix.lower() in (".h5", ".hdf5"):
-        from pbd.logs.hdf5 import load
-
-        return load(p).layout
-    if p.suffix.lower() == ".json" or p.exists():
-        from pbd.sensing.layout import SensorLayout
-
-        return SensorLayout.load_json(p)
-    raise ConfigError(
-        f"unknown layout {name_or_path!r}; give one of {', '.join(REFERENCE_LAYOUTS)}, a layout .json file or a .h5 log"
-    )
+__all__ = ["register"]
 
 
 def _write_log(log: DemoLog, args: argparse.Namespace, source: str) -> None:
@@ -67,6 +36,8 @@ def _cmd_import_csv(args: argparse.Namespace) -> int:
     from pbd.logs.csv_import import import_csv
 
     check_output_path(args.output, overwrite=args.force, inputs=(args.csv, args.layout))
+    from pbd.logs.reference import reference_layout
+
     layout = reference_layout(args.layout)  # a layout .json, or a reference device name (prism, glove)
     log = import_csv(args.csv, layout, label=args.label, task=args.task, subject=args.subject)
     _write_log(log, args, args.csv)
@@ -108,6 +79,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 def _cmd_layout(args: argparse.Namespace) -> int:
     from pbd._io import check_output_path, to_jsonable
+    from pbd.logs.reference import reference_layout
 
     layout = reference_layout(args.layout)
     if args.output is None:
