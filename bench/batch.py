@@ -53,11 +53,16 @@ def main() -> int:
             wall, ran, failed = _run(spec, tmp / f"out-{engine}{workers}", engine, workers)
             rate = ran / wall * 60.0
             rates[f"{engine}{workers}"] = rate
-            print(f"engine={engine} workers={workers} items={ran} failed={failed} wall_s={wall:.1f} "
-                  f"items_per_min={rate:.2f} s_per_item={wall / max(ran, 1):.2f}", flush=True)
-        last = (f"local1_items_per_min={rates['local1']:.2f} local2_items_per_min={rates['local2']:.2f} "
-                f"ray2_items_per_min={rates.get('ray2', float('nan')):.2f} "
-                f"speedup_2_over_1={rates['local2'] / rates['local1']:.2f}")
+            print(
+                f"engine={engine} workers={workers} items={ran} failed={failed} wall_s={wall:.1f} "
+                f"items_per_min={rate:.2f} s_per_item={wall / max(ran, 1):.2f}",
+                flush=True,
+            )
+        last = (
+            f"local1_items_per_min={rates['local1']:.2f} local2_items_per_min={rates['local2']:.2f} "
+            f"ray2_items_per_min={rates.get('ray2', float('nan')):.2f} "
+            f"speedup_2_over_1={rates['local2'] / rates['local1']:.2f}"
+        )
         print(last)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

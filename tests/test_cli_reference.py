@@ -16,6 +16,20 @@ def test_cli_reference_is_current():
 
 def test_every_documented_command_is_registered():
     names = set(build_parser()._subparsers._group_actions[0].choices)  # type: ignore[union-attr]
-    expected = {"import", "info", "layout", "synth", "segment", "train-tactile", "evaluate-segmentation",
-                "render", "targets", "execute", "evaluate", "replay", "run", "batch"}
+    expected = {
+        "import",
+        "info",
+        "layout",
+        "synth",
+        "segment",
+        "train-tactile",
+        "evaluate-segmentation",
+        "render",
+        "targets",
+        "execute",
+        "evaluate",
+        "replay",
+        "run",
+        "batch",
+    }
     assert expected <= names, f"missing subcommands: {sorted(expected - names)}"

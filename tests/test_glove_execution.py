@@ -122,10 +122,22 @@ def test_counts_invert_the_calibration(tri_scene) -> None:
 
 
 def test_pattern_split_preserves_each_finger_force(tri_scene) -> None:
-    levels = {"thumb_distal": "HighActive", "thumb_proximal": "LowActive", "index_distal": "HighActive",
-              "middle_distal": "LowActive", "ring_distal": "LowActive", "palm": "LowActive"}
-    means = {"thumb_distal": 220.0, "thumb_proximal": 60.0, "index_distal": 200.0, "middle_distal": 50.0,
-             "ring_distal": 40.0, "palm": 80.0}
+    levels = {
+        "thumb_distal": "HighActive",
+        "thumb_proximal": "LowActive",
+        "index_distal": "HighActive",
+        "middle_distal": "LowActive",
+        "ring_distal": "LowActive",
+        "palm": "LowActive",
+    }
+    means = {
+        "thumb_distal": 220.0,
+        "thumb_proximal": 60.0,
+        "index_distal": 200.0,
+        "middle_distal": 50.0,
+        "ring_distal": 40.0,
+        "palm": 80.0,
+    }
     seq = _sequence(levels, means)
     glove = VirtualGlove(tri_scene, seq, force_scale=1.0)
     link_force = np.linspace(0.5, 2.0, len(glove.links))
@@ -152,8 +164,13 @@ def test_link_forces_match_mujoco_contact_forces(trifinger) -> None:
     # press finger0's tip on a welded mug with a constant joint torque; the glove's link forces are
     # the normal forces MuJoCo reports for the link-mug contacts (mj_contactForce, independent)
     sc = build_scene(trifinger, GLOVE, fixture="fixed")
-    tg = glove_targets(_sequence({"thumb_distal": "HighActive"}, {"thumb_distal": 200.0}), trifinger,
-                       wrench="zero", clearance=0.0, pointing_weight=0.0)
+    tg = glove_targets(
+        _sequence({"thumb_distal": "HighActive"}, {"thumb_distal": 200.0}),
+        trifinger,
+        wrench="zero",
+        clearance=0.0,
+        pointing_weight=0.0,
+    )
     pt = tg.for_primitive(1)
     q = pt.posture
     sc.reset(q)
@@ -200,8 +217,11 @@ def test_glove_targets_fit_the_hand(trifinger) -> None:
     assert pt.extra[HUMAN_FORCE_SCALE_KEY] == s
     # the planned glove forces are the human's times s (one scale for the whole demo)
     unscaled = glove_targets(seq, trifinger, wrench="zero", force_scale=1.0, clearance=0.0, pointing_weight=0.0)
-    np.testing.assert_allclose(pt.extra["glove_normal_forces"],
-                               s * np.asarray(unscaled.for_primitive(1).extra["glove_normal_forces"]), rtol=1e-9)
+    np.testing.assert_allclose(
+        pt.extra["glove_normal_forces"],
+        s * np.asarray(unscaled.for_primitive(1).extra["glove_normal_forces"]),
+        rtol=1e-9,
+    )
     # balanced forces: zero net wrench
     assert np.abs(pt.forces.sum(axis=0)).max() < 1e-6
     scaled = scaled_sequence(seq, 0.5)
@@ -223,8 +243,9 @@ def test_clearance_posture_keeps_tips_and_clears_links(allegro) -> None:
     nw = pt.normals @ rot.T
     centres = pt.points @ rot.T + pos - allegro.tip_radius * nw
     before = min(distal_clearance(sc, pt.posture).values())
-    q, err, dmin = clearance_posture(sc, pt.posture, centres, pt.active, clearance=0.003, normals=nw,
-                                     pointing_weight=1.0)
+    q, err, dmin = clearance_posture(
+        sc, pt.posture, centres, pt.active, clearance=0.003, normals=nw, pointing_weight=1.0
+    )
     assert err < 1e-4
     np.testing.assert_allclose(allegro.fingertip_positions(q)[pt.active], centres[pt.active], atol=1e-4)
     after = min(distal_clearance(sc, q).values())
@@ -244,8 +265,9 @@ def test_pipeline_round_trip_on_a_glove_demo(tmp_path) -> None:
     model.save(tmp_path / "model.json")
     demo = TASKS["mug-displacement"](seed=1)
     logs.save(demo, tmp_path / "demo.h5")
-    s = run_pipeline(tmp_path / "demo.h5", method="tactile", model=tmp_path / "model.json", out_dir=tmp_path / "out",
-                     progress=False)
+    s = run_pipeline(
+        tmp_path / "demo.h5", method="tactile", model=tmp_path / "model.json", out_dir=tmp_path / "out", progress=False
+    )
     assert s["fixture"] == "free"
     assert s["fallbacks"] == 0 and s["nonfinite_torques"] == 0
     assert s["force_rms_rel_steady"] <= 0.02

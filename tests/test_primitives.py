@@ -33,7 +33,12 @@ def _sequence() -> PrimitiveSequence:
         Primitive(2, "tactile", n_frames=3, region_levels={"index_distal": "HighActive"}, region_means={"a": 200.0}),
     ]
     return PrimitiveSequence(
-        prims, segments_from_labels(t, labels), source="x.h5", method="cfi", params={"k": 3}, rate=4.0,
+        prims,
+        segments_from_labels(t, labels),
+        source="x.h5",
+        method="cfi",
+        params={"k": 3},
+        rate=4.0,
         layout=matsuo_prism(),
     )
 

@@ -215,8 +215,9 @@ class VirtualGlove:
                 out[link] += max(0.0, float(efc[adr[i]]))
         return out
 
-    def region_forces(self, primitive: int | None, link_force: NDArray[np.float64] | None = None
-                      ) -> NDArray[np.float64]:
+    def region_forces(
+        self, primitive: int | None, link_force: NDArray[np.float64] | None = None
+    ) -> NDArray[np.float64]:
         """Robot-scale force (R,) [N] of every region for the primitive being executed (module docstring).
 
         ``link_force`` (L,) [N] in :attr:`links` order; default :meth:`link_forces` of the current contacts.
@@ -261,8 +262,9 @@ class VirtualGlove:
         }
 
 
-def make_virtual_glove(scene: Any, sequence: Any = None, targets: Any = None, *, split: str = "pattern"
-                       ) -> VirtualGlove | None:
+def make_virtual_glove(
+    scene: Any, sequence: Any = None, targets: Any = None, *, split: str = "pattern"
+) -> VirtualGlove | None:
     """The glove the hand of ``scene`` wears, or None when the scene's object carries the sensors.
 
     The human force scale of primitive p is the targets' ``params["human_force_scale"]`` (1 when
@@ -283,5 +285,11 @@ def make_virtual_glove(scene: Any, sequence: Any = None, targets: Any = None, *,
         if pt.kind == "tactile":
             per = float((pt.extra or {}).get("force_scale", 1.0))
             scales[int(pid)] = base * per if per > 0 else base
-    return VirtualGlove(scene, sequence, force_scale=scales, default_scale=base,
-                        region_force=str(params.get("region_force", "total")), split=split)
+    return VirtualGlove(
+        scene,
+        sequence,
+        force_scale=scales,
+        default_scale=base,
+        region_force=str(params.get("region_force", "total")),
+        split=split,
+    )

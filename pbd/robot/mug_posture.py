@@ -136,8 +136,13 @@ def clearance_posture(
 
         back = None if nrm is None or pregrasp_offset <= 0 else centres[j] - pregrasp_offset * nrm[j]
 
-        def residual(x: NDArray[np.float64], j: int = j, cols: NDArray[np.intp] = cols,
-                     geoms: list[int] = geoms, back: NDArray[np.float64] | None = back) -> NDArray[np.float64]:
+        def residual(
+            x: NDArray[np.float64],
+            j: int = j,
+            cols: NDArray[np.intp] = cols,
+            geoms: list[int] = geoms,
+            back: NDArray[np.float64] | None = back,
+        ) -> NDArray[np.float64]:
             qq = q.copy()
             qq[cols] = x
             d.qpos[qadr] = qq
@@ -156,8 +161,9 @@ def clearance_posture(
 
         lo, hi = hand.lower[cols], hand.upper[cols]
         x0 = np.clip(q[cols], lo + 1e-9, hi - 1e-9)
-        sol = least_squares(residual, x0, bounds=(lo, hi), method="trf", xtol=1e-10, ftol=1e-12,
-                            diff_step=1e-6, max_nfev=200)
+        sol = least_squares(
+            residual, x0, bounds=(lo, hi), method="trf", xtol=1e-10, ftol=1e-12, diff_step=1e-6, max_nfev=200
+        )
         q[cols] = sol.x
         d.qpos[qadr] = q
         mujoco.mj_kinematics(m, d)
@@ -168,8 +174,15 @@ def clearance_posture(
     return q, err, dmin
 
 
-def _finger_ik(hand: Any, q: NDArray[np.float64], finger: int, cols: NDArray[np.intp], target: NDArray[np.float64],
-               iterations: int = 6, damping: float = 1e-3) -> NDArray[np.float64]:
+def _finger_ik(
+    hand: Any,
+    q: NDArray[np.float64],
+    finger: int,
+    cols: NDArray[np.intp],
+    target: NDArray[np.float64],
+    iterations: int = 6,
+    damping: float = 1e-3,
+) -> NDArray[np.float64]:
     """A few damped least-squares steps moving tip ``finger`` of posture ``q`` to ``target`` (world) [m]."""
     q = q.copy()
     eye = damping**2 * np.eye(3)

@@ -204,8 +204,9 @@ def glove_fixture(fixture: str, pipeline_default: str) -> str:
     return GLOVE_FIXTURE if fixture == pipeline_default else fixture
 
 
-def _refine_postures(targets: Any, hand: Any, layout: Any, clearance: float, pregrasp_offset: float,
-                     pointing_weight: float) -> None:
+def _refine_postures(
+    targets: Any, hand: Any, layout: Any, clearance: float, pregrasp_offset: float, pointing_weight: float
+) -> None:
     """Replace the tactile primitives' postures by :func:`clearance_posture` refinements (in place)."""
     from pbd.robot.mug import is_glove_layout
     from pbd.robot.mug_posture import clearance_posture
@@ -221,9 +222,16 @@ def _refine_postures(targets: Any, hand: Any, layout: Any, clearance: float, pre
             continue
         normals_w = np.asarray(pt.normals) @ rot.T
         centres = np.asarray(pt.points) @ rot.T + pos - hand.tip_radius * normals_w
-        q, err, dmin = clearance_posture(scene, pt.posture, centres, pt.active, clearance=clearance,
-                                         pregrasp_offset=pregrasp_offset, normals=normals_w,
-                                         pointing_weight=pointing_weight)
+        q, err, dmin = clearance_posture(
+            scene,
+            pt.posture,
+            centres,
+            pt.active,
+            clearance=clearance,
+            pregrasp_offset=pregrasp_offset,
+            normals=normals_w,
+            pointing_weight=pointing_weight,
+        )
         pt.extra["posture_ik_error_m"] = pt.extra.get("posture_error_m")
         pt.posture = q
         pt.extra["posture_error_m"] = err
