@@ -12,6 +12,7 @@ from pbd.control import optimal_contact_forces
 from pbd.errors import ConfigError
 from pbd.evaluation import force_tracking, grasp_health
 from pbd.execution import PHASE_KINDS, ContactReader, build_schedule, execute, offset_posture
+from pbd.execution.schedule import TransitionTiming
 from pbd.primitives import Primitive, PrimitiveSequence, Segment
 from pbd.robot import load_hand
 from pbd.robot.grasp_posture import default_prism_contacts, grasp_posture
@@ -74,7 +75,10 @@ def run(setup):
 
 # ------------------------------------------------------------------------------------------- schedule
 def test_schedule_covers_the_demo_and_centres_transitions(setup):
-    sched = build_schedule(setup.seq, setup.targets, setup.hand, object_pose=setup.scene.object_pose)
+    # the synthetic demo's 0.8 s first no-contact segment is sized for 0.15 s contact / 0.2 s ramp
+    # phases (the defaults before they were lengthened for the hinged prism): keep testing with those
+    timing = TransitionTiming(contact=0.15, ramp=0.20)
+    sched = build_schedule(setup.seq, setup.targets, setup.hand, object_pose=setup.scene.object_pose, timing=timing)
     ph = sched.phases
     assert ph[0].start == 0.0
     assert ph[-1].end == pytest.approx(sched.duration)

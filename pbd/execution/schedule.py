@@ -52,8 +52,17 @@ class TransitionTiming:
     """Nominal phase durations [s] (before ``time_scale``) and the pre-grasp offset [m]."""
 
     approach: float = 0.30
-    contact: float = 0.15
-    ramp: float = 0.20
+    contact: float = 0.40
+    """Contact-phase duration [s]. On the screw demo with Allegro (prism on a damped hinge), 0.15 s
+    (with a 0.2 s ramp) let the first force ramp swing the prism ~10 deg about its hinge, and it kept
+    turning (~23 deg by the 6th grasp); at the turned grasp the object-frame targets need more than
+    the ring finger's MCP torque (0.74-0.76 N m of J^T f against the QP bound 0.64 N m), so the QP
+    commanded the ring 12 % below its target. With 0.4 s / 0.4 s the prism still swings 6-8.5 deg
+    in each ramp but settles back to 1.3-3.1 deg in the holds: 0.25 % force error. Contact >= 0.3 s
+    with ramp >= 0.3 s gives 0.25-1.6 %; contact 0.6 s with ramp 0.2 s still 6.3 %."""
+    ramp: float = 0.40
+    """Force-ramp duration [s]; 0.2 s kicks the hinged prism even after a full contact phase
+    (contact 0.3 s: ramp 0.2 s 10.9 %, 0.3 s 1.6 %, 0.4 s 0.66 % force error vs target)."""
     retract: float = 0.20
     pregrasp_offset: float = 0.015
     squeeze: float = 0.0005

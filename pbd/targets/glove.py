@@ -204,8 +204,9 @@ def glove_fixture(fixture: str, pipeline_default: str) -> str:
     return GLOVE_FIXTURE if fixture == pipeline_default else fixture
 
 
-def _refine_postures(targets: Any, hand: Any, layout: Any, clearance: float, pregrasp_offset: float,
-                     pointing_weight: float) -> None:
+def _refine_postures(
+    targets: Any, hand: Any, layout: Any, clearance: float, pregrasp_offset: float, pointing_weight: float
+) -> None:
     """Replace the tactile primitives' postures by :func:`clearance_posture` refinements (in place)."""
     from pbd.robot.mug import is_glove_layout
     from pbd.robot.mug_posture import clearance_posture
@@ -221,9 +222,16 @@ def _refine_postures(targets: Any, hand: Any, layout: Any, clearance: float, pre
             continue
         normals_w = np.asarray(pt.normals) @ rot.T
         centres = np.asarray(pt.points) @ rot.T + pos - hand.tip_radius * normals_w
-        q, err, dmin = clearance_posture(scene, pt.posture, centres, pt.active, clearance=clearance,
-                                         pregrasp_offset=pregrasp_offset, normals=normals_w,
-                                         pointing_weight=pointing_weight)
+        q, err, dmin = clearance_posture(
+            scene,
+            pt.posture,
+            centres,
+            pt.active,
+            clearance=clearance,
+            pregrasp_offset=pregrasp_offset,
+            normals=normals_w,
+            pointing_weight=pointing_weight,
+        )
         pt.extra["posture_ik_error_m"] = pt.extra.get("posture_error_m")
         pt.posture = q
         pt.extra["posture_error_m"] = err
@@ -231,7 +239,12 @@ def _refine_postures(targets: Any, hand: Any, layout: Any, clearance: float, pre
 
 
 def glove_timing() -> Any:
-    """Transition timing of the glove path: :class:`TransitionTiming` with :data:`GLOVE_PREGRASP_OFFSET`."""
+    """Transition timing of the glove path: :class:`TransitionTiming` with :data:`GLOVE_PREGRASP_OFFSET`.
+
+    Keeps the short 0.15 s contact / 0.2 s ramp phases: the longer defaults are for the hinged prism
+    (see ``TransitionTiming.contact``); on the free mug they lower the round trip (mug demo, tactile:
+    95.2 % -> 90.4 %) without improving the force error (0.47 % -> 0.19 %, both far below 2 %).
+    """
     from pbd.execution.schedule import TransitionTiming
 
-    return TransitionTiming(pregrasp_offset=GLOVE_PREGRASP_OFFSET)
+    return TransitionTiming(pregrasp_offset=GLOVE_PREGRASP_OFFSET, contact=0.15, ramp=0.20)
