@@ -105,16 +105,13 @@ def test_run_refuses_to_overwrite(short_run, short_demo):
 
 @pytest.mark.slow
 def test_embedded_screw_demo_on_allegro(tmp_path):
-    """Measured (this machine, noslip 10): measured vs target 12.1 % with the default BLAS threads,
-    4.2 % with one (the targets' contact selection differs); both on the ring finger, whose command
-    sags below its target under torque limits (commanded vs target = the same figure, measured vs
-    commanded 0.33 %). The gap is in the targets, not the controller: it FAILs the 2 % headline."""
+    """Every done-means threshold, the headline measured-vs-target force error included. Until the
+    object-mounted transitions were slowed to 0.4 s contact / 0.4 s ramp (``TransitionTiming``), the
+    first ramp swung the hinged prism ~10 deg and the ring finger's command sagged 12 % below its target
+    under the MCP torque bound (docs/execution.md)."""
     summary = run_pipeline(None, robot="allegro_right", out_dir=tmp_path, progress=False)
-    _assert_done_means(summary, target=False)
-    assert summary["force_worst_contact"] == "ring"
-    assert summary["force_rms_rel_target"] > THRESHOLDS["force_rms_rel_target"]
-    assert summary["force_rms_rel_cmd_target"] == pytest.approx(summary["force_rms_rel_target"], abs=0.01)
-    assert summary["checks"]["force_rms_rel_target"] is False and summary["passed"] is False
+    _assert_done_means(summary)
+    assert summary["force_rms_rel_cmd_target"] <= THRESHOLDS["force_rms_rel_target"]
 
 
 @pytest.mark.slow
