@@ -34,17 +34,22 @@ def video_beside(log_path: str | Path) -> Path | None:
     return p if p.is_file() else None
 
 
-def _ffmpeg(args: list[str], what: str) -> None:
+def _ffmpeg(args: list[str], what: str, *, failure: str | None = None, hint: str = "") -> None:
+    """Run ffmpeg quietly with ``args``; a failure is a one-line error about ``what``.
+
+    ``failure`` replaces the default "``what``: ffmpeg failed" text; ``hint`` ends the message given
+    when ffmpeg cannot be started at all.
+    """
     import imageio_ffmpeg
 
     cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-loglevel", "error", "-y", *args]
     try:
         run = subprocess.run(cmd, capture_output=True, text=True, check=False)
     except OSError as exc:
-        raise ConfigError(f"cannot run ffmpeg for {what} ({exc})") from None
+        raise ConfigError(f"cannot run ffmpeg for {what} ({exc}){hint}") from None
     if run.returncode != 0:
         detail = (run.stderr.strip().splitlines() or ["unknown error"])[-1]
-        raise LogFormatError(f"{what}: ffmpeg failed ({detail})")
+        raise LogFormatError(f"{failure or f'{what}: ffmpeg failed'} ({detail})")
 
 
 def extract_video(src: Path, dst: Path, start: float, end: float, shared: bool) -> Path:
@@ -111,7 +116,6 @@ def encode_video(src: Path, dst: Path, rate: float, n_frames: int) -> dict[str, 
     from fractions import Fraction
 
     import imageio.v3 as iio
-    import imageio_ffmpeg
 
     fps = Fraction(rate).limit_denominator(1001)
     try:
@@ -120,34 +124,27 @@ def encode_video(src: Path, dst: Path, rate: float, n_frames: int) -> dict[str, 
         raise LogFormatError(f"{src}: not a readable video ({type(exc).__name__}: {exc})") from None
     width, height = (int(x) for x in meta.get("size", (0, 0)))
     dst.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [
-        imageio_ffmpeg.get_ffmpeg_exe(),
-        "-hide_banner",
-        "-loglevel",
-        "error",
-        "-y",
-        "-i",
-        str(src),
-        "-vf",
-        f"fps={fps.numerator}/{fps.denominator}",
-        "-frames:v",
-        str(int(n_frames)),
-        "-c:v",
-        "libx264",
-        "-preset",
-        "veryfast",
-        "-pix_fmt",
-        "yuv420p",
-        "-an",
-        str(dst),
-    ]
-    try:
-        run = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    except OSError as exc:
-        raise ConfigError(f"cannot run ffmpeg to encode {src} ({exc}); pass --no-video") from None
-    if run.returncode != 0:
-        detail = (run.stderr.strip().splitlines() or ["unknown error"])[-1]
-        raise LogFormatError(f"{src}: ffmpeg could not re-encode it at {float(fps):g} fps ({detail})")
+    _ffmpeg(
+        [
+            "-i",
+            str(src),
+            "-vf",
+            f"fps={fps.numerator}/{fps.denominator}",
+            "-frames:v",
+            str(int(n_frames)),
+            "-c:v",
+            "libx264",
+            "-preset",
+            "veryfast",
+            "-pix_fmt",
+            "yuv420p",
+            "-an",
+            str(dst),
+        ],
+        f"encoding {src}",
+        failure=f"{src}: ffmpeg could not re-encode it at {float(fps):g} fps",
+        hint="; pass --no-video",
+    )
     return {
         "dtype": "video",
         "shape": [height, width, 3],
