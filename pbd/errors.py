@@ -9,6 +9,7 @@ with status 2; it never shows a traceback for these.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any
 
 __all__ = [
@@ -24,6 +25,7 @@ __all__ = [
     "SceneError",
     "SegmentationError",
     "shorten",
+    "unknown_choice",
 ]
 
 
@@ -120,3 +122,45 @@ def shorten(value: object, limit: int = 80) -> str:
     if len(text) <= limit:
         return text
     return text[: limit - 1] + "…"
+
+
+def unknown_choice(what: str, value: object, valid: Iterable[object], *, where: str | None = None) -> str:
+    """The one message for a name that is not among the valid ones: ``"[where: ]unknown WHAT V; valid: A, B"``.
+
+    Every "unknown X; valid: ..." message of the package is built here, so they all read alike:
+    the value as given (cut by :func:`shorten`), then the valid names, sorted when they are all
+    strings of no particular order, in the given order otherwise.
+
+    Parameters
+    ----------
+    what : str
+        What the value names, e.g. ``"method"``, ``"controller parameter"``.
+    value : object
+        The value the user gave (or a collection of them, e.g. unknown keys of a table).
+    valid : iterable
+        The valid values, in the order to show them.
+    where : str, optional
+        Where the value came from (file and field, option), prefixed with ``": "``.
+
+    Returns
+    -------
+    str
+        One line, to be passed to a :class:`PbdError` subclass.
+
+    Examples
+    --------
+    >>> unknown_choice("method", "gmm", ["cfi", "raw", "tactile"])
+    "unknown method 'gmm'; valid: cfi, raw, tactile"
+    """
+    names = _cut(", ".join(str(v) for v in valid), 400) or "(none)"
+    if isinstance(value, list | tuple | set | frozenset):
+        shown = _cut(", ".join(shorten(v) for v in sorted(value, key=str)), 160)
+    else:
+        shown = shorten(value)
+    prefix = f"{where}: " if where else ""
+    return f"{prefix}unknown {what} {shown}; valid: {names}"
+
+
+def _cut(text: str, limit: int) -> str:
+    """``text`` cut to ``limit`` characters (ending with ``'…'`` when cut), unquoted."""
+    return text if len(text) <= limit else text[: limit - 1] + "…"

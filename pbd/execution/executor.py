@@ -556,7 +556,8 @@ def _regrasp_shift(
     nominal_pos: NDArray[np.float64],
 ) -> NDArray[np.float64]:
     """Joint offset (n,) that moves the planned grasp of the phases after ``phases[i]`` onto the object's
-    current pose (``rot``, ``pos``) from the pose it was planned for; zeros if it has not moved."""
+    current pose (``rot``, ``pos``) from the pose it was planned for; zeros if it has not moved.
+    """
     n = hand.n_joints
     goal = next((p for p in phases[i + 1 :] if p.active.any()), None)
     if goal is None:

@@ -27,7 +27,7 @@ __all__ = ["half_window_frames", "local_slope", "log_magnitude_rate"]
 
 
 def half_window_frames(rate: float, window: float) -> int:
-    """h = round(rate · window / 2), at least 1: half-width [frames] of a centred window of ``window`` [s]."""
+    """H = round(rate · window / 2), at least 1: half-width [frames] of a centred window of ``window`` [s]."""
     return max(1, round(float(rate) * float(window) / 2.0))
 
 

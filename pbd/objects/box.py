@@ -1,5 +1,6 @@
 """A rectangular box: a prism over a rectangle, faces ``face0`` (+x) ``face1`` (+y) ``face2`` (-x) ``face3`` (-y),
-``bottom`` (-z) and ``top`` (+z) in its local frame (centre at the origin)."""
+``bottom`` (-z) and ``top`` (+z) in its local frame (centre at the origin).
+"""
 
 from __future__ import annotations
 

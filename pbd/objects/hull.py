@@ -30,7 +30,8 @@ class ConvexHullShape(Polytope):
 
 def convex_hull(points: ArrayLike, *, name: str = "object", mass: float | None = None) -> ConvexHullShape:
     """Convex hull of points (K, 3) [m] (K >= 4, not all in one plane), local frame = layout frame
-    translated to the points' centroid."""
+    translated to the points' centroid.
+    """
     from scipy.spatial import ConvexHull, QhullError
 
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)

@@ -285,7 +285,8 @@ def pads_off_surface(
     normal_tol: float = NORMAL_TOL,
 ) -> NDArray[np.bool_]:
     """(N,) True for each pad not on the surface: farther than ``pos_tol`` from every surface patch whose
-    normal is within ``normal_tol`` of the pad's (the pad can sit on an edge or a vertex of a polytope)."""
+    normal is within ``normal_tol`` of the pad's (the pad can sit on an edge or a vertex of a polytope).
+    """
     pos = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
     nrm = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
     if isinstance(shape, Polytope) and len(shape.faces) > 2000:  # a fine mesh: the nearest surface point

@@ -105,7 +105,7 @@ class ObjectShape(ABC):
 
     @abstractmethod
     def _sample_local(self, n: int, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """n points uniform over the surface area and their outward normals, local frame."""
+        """N points uniform over the surface area and their outward normals, local frame."""
 
     @abstractmethod
     def params(self) -> dict[str, Any]:
@@ -187,7 +187,8 @@ class ObjectShape(ABC):
 
     def surface_point(self, azimuth: float, height: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The surface point seen from the axis at ``azimuth`` [rad] (about the local z from local x) and
-        ``height`` [m] along the axis, and its outward normal (layout frame)."""
+        ``height`` [m] along the axis, and its outward normal (layout frame).
+        """
         far = 10.0 * max(self.r_max, 1e-3)
         p = np.array([far * math.cos(azimuth), far * math.sin(azimuth), height])
         q, n = self._closest_local(p[None])

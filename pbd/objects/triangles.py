@@ -68,7 +68,8 @@ def _closest_with_tree(
     p: NDArray[np.float64], v: NDArray[np.float64], f: NDArray[np.int64]
 ) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64]]:
     """Exact closest points on a large mesh: the nearest vertex bounds the distance from above, so
-    only triangles whose bounding sphere comes that near can hold the closest point."""
+    only triangles whose bounding sphere comes that near can hold the closest point.
+    """
     from scipy.spatial import cKDTree
 
     tri = v[f]  # (F, 3, 3)

@@ -108,7 +108,8 @@ def render_scene(
 ) -> Path:
     """Render the scene's current state to a PNG file at ``path`` (written atomically); returns the path.
 
-    Raises OutputExistsError if ``path`` exists and ``overwrite`` is false."""
+    Raises OutputExistsError if ``path`` exists and ``overwrite`` is false.
+    """
     import imageio.v3 as iio
 
     from pbd._io import atomic_path, check_output_path

@@ -348,7 +348,8 @@ class Scene:
 
     def unwanted_contacts(self) -> list[tuple[str, str]]:
         """Contacts other than fingertip–object and object–floor: hand–object with a non-tip geom,
-        hand–hand, hand–floor. Empty for a clean fingertip grasp."""
+        hand–hand, hand–floor. Empty for a clean fingertip grasp.
+        """
         m, d = self.model, self.data
         bad = []
         for i in range(d.ncon):
@@ -388,7 +389,8 @@ class FingertipContacts:
 
 def _exclude_palm_neighbours(spec: mujoco.MjSpec, hand: HandModel) -> None:
     """The world-welded root link collides with its children unless excluded (MuJoCo filters
-    parent-child pairs only when the parent moves)."""
+    parent-child pairs only when the parent moves).
+    """
     for child in hand.urdf.root_children:
         spec.add_exclude(bodyname1=hand.urdf.root_link, bodyname2=child)
 
@@ -495,7 +497,8 @@ def default_object_pose(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """World pose (pos (3,) [m], quat wxyz (4,)) of the layout frame that puts ``shape``'s own frame
     (centre, axis) where the robot TOML's ``[scene] object_pos`` / ``object_rpy`` put the reference
-    prism's. For the reference prism (centre at the layout origin, axis z) that is the TOML pose itself."""
+    prism's. For the reference prism (centre at the layout origin, axis z) that is the TOML pose itself.
+    """
     pos = np.asarray(hand.config.object_pos, dtype=np.float64)
     rot = _quat_mat(rpy_to_quat(hand.config.object_rpy))
     if shape is None:

@@ -76,7 +76,7 @@ def contact_magnitude(X: NDArray[np.float64], kind: str) -> NDArray[np.float64]:
 
 
 def _log_gaussian(Z: NDArray, means: NDArray, covs: NDArray, cov_type: str) -> NDArray:
-    """log N(z_t | μ_k, Σ_k), (T, K)."""
+    """Log N(z_t | μ_k, Σ_k), (T, K)."""
     T, d = Z.shape
     K = means.shape[0]
     out = np.empty((T, K))

@@ -28,7 +28,7 @@ __all__ = ["gaussian_hmm_from_gmm", "gmm_viterbi", "self_transition", "sticky_tr
 
 
 def self_transition(rate: float, mean_dwell: float) -> float:
-    """p = exp(-1/(rate · mean_dwell)): stay probability for a mean state duration ``mean_dwell`` [s]."""
+    """P = exp(-1/(rate · mean_dwell)): stay probability for a mean state duration ``mean_dwell`` [s]."""
     return float(np.exp(-1.0 / max(rate * mean_dwell, 1.0)))
 
 

@@ -43,7 +43,8 @@ def _runs(labels: NDArray[Any], time: NDArray[np.float64]) -> list[tuple[Any, fl
 def _band_row(ax: Any, runs: list[tuple[Any, float, float]], colour: dict[Any, Any], text: dict[Any, str]) -> int:
     """Coloured bands, each labelled with its own ``text[label]``: inside the band when it fits
     (text widths are measured), else just above that band with a short leader, on the lowest
-    level free of other labels. Returns the number of levels used above the row."""
+    level free of other labels. Returns the number of levels used above the row.
+    """
     ax.set_yticks([])
     ax.set_ylim(0, 1)
     fig = ax.figure
@@ -92,7 +93,8 @@ def _band_row(ax: Any, runs: list[tuple[Any, float, float]], colour: dict[Any, A
 
 def primitive_names(sequence: Any) -> dict[int, str]:
     """Legend name of each primitive: ``"<id>: <kind>"`` (noncontact / contact), plus the demo
-    labels that cover at least a quarter of its frames (or its label) for a contact primitive."""
+    labels that cover at least a quarter of its frames (or its label) for a contact primitive.
+    """
     out = {}
     for p in sequence.primitives:
         counts = p.extra.get("labels") if isinstance(p.extra, dict) else None

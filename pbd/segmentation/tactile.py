@@ -300,7 +300,7 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
         return lv.astype(np.int8)
 
     def joint_log_likelihood(self, X: ArrayLike) -> NDArray[np.float64]:
-        """log P(s | G = k) + log P(G = k) (n, K) of level rows X (n, R) (numerator of eq. 5.8).
+        """Log P(s | G = k) + log P(G = k) (n, K) of level rows X (n, R) (numerator of eq. 5.8).
 
         Distinct level patterns are scored once (a log has few of them).
         """
@@ -314,7 +314,7 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
         return (table - np.log(self.classes_.size)).T[inv.reshape(-1)]
 
     def predict_log_proba(self, X: ArrayLike) -> NDArray[np.float64]:
-        """log P(G = k | s) (n, K), eq. 5.8 with a uniform prior."""
+        """Log P(G = k | s) (n, K), eq. 5.8 with a uniform prior."""
         jll = self.joint_log_likelihood(X)
         m = jll.max(axis=1, keepdims=True)
         return jll - (m + np.log(np.exp(jll - m).sum(axis=1, keepdims=True)))

@@ -105,7 +105,8 @@ def check_hand_regions(layout_name: str, regions: Iterable[str | None]) -> tuple
 
 class RegionMap(dict):  # type: ignore[type-arg]
     """A ``region -> value`` dict whose lookups also accept any spelling of a region (case, ``-``,
-    aliases: :func:`canonical_region`), so a glove's own region names find the robot's links."""
+    aliases: :func:`canonical_region`), so a glove's own region names find the robot's links.
+    """
 
     def __missing__(self, key: object) -> object:
         c = canonical_region(str(key)) if isinstance(key, str) else None

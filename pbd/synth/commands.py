@@ -1,5 +1,6 @@
 """``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N] [--layout L.json] [--rate HZ]
-[--family tune|heldout|wide]``, ``pbd synth --list``."""
+[--family tune|heldout|wide]``, ``pbd synth --list``.
+"""
 
 from __future__ import annotations
 

@@ -97,7 +97,8 @@ class Grasp:
 
     def touched(self, layout: SensorLayout) -> list[Any]:
         """Sorted faces the contacts touch on ``layout``'s object: indices 0..5 on the reference prism,
-        the object's face names otherwise (:class:`pbd.synth.surface.GraspSurface`)."""
+        the object's face names otherwise (:class:`pbd.synth.surface.GraspSurface`).
+        """
         if is_reference_prism(layout):
             return sorted(set(self.faces()))
         return grasp_surface(layout).faces(self.contacts, self.base_face)
@@ -139,7 +140,8 @@ def grasp_surface(layout: SensorLayout) -> Any:
 
 def synth_layout(layout: SensorLayout | None, rate: float | None, task: str) -> tuple[SensorLayout, float]:
     """The layout and rate [Hz] of a synthetic prism-task demo: Matsuo's device at 33 Hz by default;
-    a user's object-mounted layout (its object found now, so a bad layout fails before synthesis)."""
+    a user's object-mounted layout (its object found now, so a bad layout fails before synthesis).
+    """
     import math
 
     from pbd.errors import ConfigError

@@ -271,7 +271,8 @@ def _rotation_activation(
     rotation [r0, l0), release [l0, l1), zero elsewhere (the margins).
 
     ``shape`` is the ramp of approach and release (:func:`pbd.synth.settings.ramp`); with
-    ``"overshoot"`` the grip overshoots by ``settings.overshoot`` at the start of the rotation."""
+    ``"overshoot"`` the grip overshoots by ``settings.overshoot`` at the start of the rotation.
+    """
     settings = DemoSettings() if settings is None else settings
     a0, r0, l0, l1 = frames
     early = contact.digit in _EARLY

@@ -187,7 +187,8 @@ class FlexiForceModel:
 
 def neighbour_matrix(positions: NDArray[np.float64], normals: NDArray[np.float64]) -> NDArray[np.float64]:
     """(N, N) 0/1 adjacency of pads on the same face (normals within 8°) closer than 1.5 x the
-    smallest pad spacing: the pads a pad's wiring and film can cross-talk to."""
+    smallest pad spacing: the pads a pad's wiring and film can cross-talk to.
+    """
     P = np.asarray(positions, dtype=np.float64)
     Nn = np.asarray(normals, dtype=np.float64)
     d = np.linalg.norm(P[:, None, :] - P[None, :, :], axis=2)

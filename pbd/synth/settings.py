@@ -302,7 +302,8 @@ def annotate_bounds(
     bounds: NDArray[np.int64], settings: DemoSettings, rate: float, rng: np.random.Generator
 ) -> NDArray[np.int64]:
     """Label boundaries (P+1,) as a human annotator places them: each inner boundary moved by
-    N(label_bias, label_jitter) seconds, kept strictly increasing (every phase >= 1 frame)."""
+    N(label_bias, label_jitter) seconds, kept strictly increasing (every phase >= 1 frame).
+    """
     b = np.asarray(bounds, dtype=np.int64).copy()
     if settings.label_jitter == 0 and settings.label_bias == 0:
         return b
@@ -318,7 +319,8 @@ def annotate_bounds(
 
 def settings_rng(seed: int, stream: int) -> np.random.Generator:
     """A generator for the settings' own randomness of recording ``seed`` (independent of the
-    subject, protocol, device and noise streams, which the default settings leave untouched)."""
+    subject, protocol, device and noise streams, which the default settings leave untouched).
+    """
     return np.random.default_rng([int(seed), _SETTINGS_STREAM, int(stream)])
 
 

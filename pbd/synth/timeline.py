@@ -105,7 +105,8 @@ class ForceTrajectory:
     def add(self, footprint: NDArray[np.float64], activation: NDArray[np.float64], start: int = 0) -> None:
         """Add a contact: footprint (N,) [N] and activation (L,) (dimensionless, >= 0) of frames
         ``start : start + L`` (zero elsewhere; give a few zero frames of margin at both ends so the
-        smoothing can spread)."""
+        smoothing can spread).
+        """
         self._footprints.append(np.asarray(footprint, dtype=np.float64))
         self._activations.append(np.asarray(activation, dtype=np.float64))
         self._starts.append(int(start))

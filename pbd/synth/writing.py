@@ -144,7 +144,8 @@ class _Schedule:
 
 def _transport(n: int, rate: float, distance: float, lift: float) -> NDArray[np.float64]:
     """(n,) load factor ``|g + a(t)| / g`` of a minimum-jerk transport over ``distance`` [m] with a
-    lift arc of height ``lift`` [m]."""
+    lift arc of height ``lift`` [m].
+    """
     duration = n / rate
     u = (np.arange(n) + 0.5) / n
     ax = distance / duration**2 * (60 * u - 180 * u**2 + 120 * u**3)

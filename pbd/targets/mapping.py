@@ -201,7 +201,8 @@ def _torque_bounds(
     hand: Any, posture: NDArray[np.float64], cs: ContactSet, share: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Linear bounds ``lower ≤ A f ≤ upper`` on the active forces (object frame) that keep the
-    static joint torques ``g + Σ J_jᵀ R f_j`` within ``share`` of the torque limits at ``posture``."""
+    static joint torques ``g + Σ J_jᵀ R f_j`` within ``share`` of the torque limits at ``posture``.
+    """
     pos, rot = object_pose(hand)
     act = cs.active_index
     jac = hand.contact_jacobians(posture, cs.points @ rot.T + pos)[act]  # (K, 3, n)

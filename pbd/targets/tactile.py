@@ -202,7 +202,8 @@ def tactile_capacity_scale(
     share: float = 0.8,
 ) -> float:
     """Largest factor s ≤ 1 on the glove's forces of ``primitive`` that the hand holds within
-    ``share`` of its joint torque limits at the primitive's posture (before balancing)."""
+    ``share`` of its joint torque limits at the primitive's posture (before balancing).
+    """
     cyl = cylinder or Cylinder.from_object(layout.object)
     mags, active, _ = fingertip_region_forces(primitive, layout, hand, region_force)
     if not np.any(active):
