@@ -69,8 +69,11 @@ class InfeasibleTargetError(PbdError):
         self.best_effort = best_effort
 
 
-class SegmentationError(PbdError):
-    """Segmentation or classification cannot be run on the data given."""
+class SegmentationError(PbdError, ValueError):
+    """Segmentation or classification cannot be run on the data given.
+
+    Also a :class:`ValueError`, as scikit-learn expects of an estimator refusing its input.
+    """
 
 
 class ModelFormatError(PbdError):
