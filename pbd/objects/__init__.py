@@ -15,8 +15,17 @@ from pbd.objects.hull import ConvexHullShape, convex_hull
 from pbd.objects.inference import infer_object, pad_radius, pads_off_surface
 from pbd.objects.layout_object import OBJECT_KINDS, embed_mesh, object_from_dict, object_of_layout
 from pbd.objects.mesh import MeshShape, read_mesh
-from pbd.objects.mount import held_object_name, is_hand_mounted, sensor_mount
-from pbd.objects.mug import HELD_OBJECTS, MUG, CfiFrame, MugGeometry, cfi_frame, handle_angle, support_feet
+from pbd.objects.mount import is_hand_mounted, sensor_mount
+from pbd.objects.mug import (
+    HELD_OBJECTS,
+    MUG,
+    CfiFrame,
+    MugGeometry,
+    cfi_frame,
+    handle_angle,
+    held_object_name,
+    support_feet,
+)
 from pbd.objects.polytope import Polytope
 from pbd.objects.prism import ConvexPrism, regular_polygon
 from pbd.objects.shape import DEFAULT_DENSITY, ObjectShape, frame_from_axis

@@ -11,17 +11,18 @@
 4. else object (an ``object`` entry describes the instrumented object, or it is inferred).
 
 A hand-mounted layout's held object is ``object.held`` (a name of
-:data:`pbd.objects.mug.HELD_OBJECTS`, default ``"mug"``), or ``--object`` on the command line.
+:data:`pbd.objects.mug.HELD_OBJECTS`, default ``"mug"``), or ``--object`` on the command line
+(:func:`pbd.objects.mug.held_object_name`).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from pbd.errors import LayoutError
+from pbd.errors import LayoutError, unknown_choice
 from pbd.sensing.regions import canonical_region, check_hand_regions
 
-__all__ = ["MOUNTS", "held_object_name", "is_hand_mounted", "sensor_mount"]
+__all__ = ["MOUNTS", "is_hand_mounted", "sensor_mount"]
 
 MOUNTS = ("object", "hand")
 _HAND_KINDS = ("tactile_glove", "glove")
@@ -34,7 +35,7 @@ def sensor_mount(layout: Any) -> str:
     mount = obj.get("mount")
     if mount is not None:
         if mount not in MOUNTS:
-            raise LayoutError(f"layout {name!r}: object.mount is {mount!r}; valid: {list(MOUNTS)}")
+            raise LayoutError(unknown_choice("object.mount", mount, MOUNTS, where=f"layout {name!r}"))
         if mount == "hand":
             check_hand_regions(name, layout.regions)
         return str(mount)
@@ -56,14 +57,3 @@ def is_hand_mounted(layout: Any) -> bool:
         return sensor_mount(layout) == "hand"
     except LayoutError:
         return True
-
-
-def held_object_name(layout: Any, override: str | None = None) -> str:
-    """Name of the object a hand-mounted layout held: ``override``, else ``object.held``, else "mug"."""
-    from pbd.objects.mug import HELD_OBJECTS
-
-    obj = getattr(layout, "object", None) or {}
-    held = override or obj.get("held") or "mug"
-    if held not in HELD_OBJECTS:
-        raise LayoutError(f"held object {held!r} is not known; valid: {sorted(HELD_OBJECTS)}")
-    return str(held)

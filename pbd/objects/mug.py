@@ -15,10 +15,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pbd.errors import SceneError
+from pbd.errors import LayoutError, SceneError
 from pbd.objects.cylinder import Cylinder
+from pbd.objects.mount import is_hand_mounted
 
-__all__ = ["MUG", "CfiFrame", "MugGeometry", "cfi_frame", "handle_angle", "support_feet"]
+__all__ = [
+    "HELD_OBJECTS",
+    "MUG",
+    "CfiFrame",
+    "MugGeometry",
+    "cfi_frame",
+    "handle_angle",
+    "held_object_name",
+    "support_feet",
+]
 
 
 @dataclass(frozen=True)
@@ -83,6 +93,15 @@ MUG = MugGeometry()
 
 HELD_OBJECTS: dict[str, MugGeometry] = {"mug": MUG}
 """Objects a glove demo can name as held (``--object``), by name."""
+
+
+def held_object_name(layout: Any, override: str | None = None) -> str:
+    """Name of the object a hand-mounted layout held: ``override``, else ``object.held``, else "mug"."""
+    obj = getattr(layout, "object", None) or {}
+    held = override or obj.get("held") or "mug"
+    if held not in HELD_OBJECTS:
+        raise LayoutError(f"held object {held!r} is not known; valid: {sorted(HELD_OBJECTS)}")
+    return str(held)
 
 
 def handle_angle(rotation: ArrayLike, centre: ArrayLike, avoid: ArrayLike) -> float:
@@ -164,8 +183,6 @@ def cfi_frame(layout: Any) -> Any:
     (a glove): the held mug's centre and ``r_max`` (:meth:`MugGeometry.r_max`), the λ the tactile
     targets used (the glove's own map of the hand is not the object).
     """
-    from pbd.objects.mount import is_hand_mounted
-
     if not is_hand_mounted(layout):
         return layout
     mug = MugGeometry.from_object(layout.object)

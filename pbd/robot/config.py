@@ -35,7 +35,7 @@ import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -243,13 +243,12 @@ def _float_any(raw: dict[str, Any], key: str, default: float, where: str) -> flo
     return float(value)
 
 
-def parse_robot_config(path: Path) -> RobotConfig:
-    """Read and check one robot TOML (frames are checked against the URDF by ``load_hand``)."""
-    path = Path(path)
+def _read_toml(path: Path) -> dict[str, Any]:
+    """The TOML table of the robot config at ``path``; ConfigError / RobotModelError saying why it cannot be read."""
     try:
         if path.is_file() and path.stat().st_size > _MAX_TOML_BYTES:
             raise ConfigError(f"{path}: {path.stat().st_size} bytes is too large for a robot config")
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise RobotModelError(f"robot config {path} does not exist") from None
     except IsADirectoryError:
@@ -262,7 +261,10 @@ def parse_robot_config(path: Path) -> RobotConfig:
         raise ConfigError(f"{path}: TOML nested too deeply to read; expected a robot config") from None
     except OSError as exc:
         raise RobotModelError(f"robot config {path}: cannot be read ({exc.strerror})") from None
-    where = str(path)
+
+
+def _check_layout(raw: dict[str, Any], where: str) -> None:
+    """Only known top-level keys and tables, each table with only its known keys; name and description text."""
     unknown_keys = sorted(set(raw) - _TOP_KEYS)
     if unknown_keys:
         raise ConfigError(f"{where}: unknown key(s) {shorten(unknown_keys)}; valid keys are {sorted(_TOP_KEYS)}")
@@ -280,7 +282,10 @@ def parse_robot_config(path: Path) -> RobotConfig:
         _fields.text(raw["description"], where, "key 'description'", error=ConfigError, empty=True)
     if "urdf" not in raw:
         raise ConfigError(f"{where}: missing key 'urdf'")
-    urdf_path, mesh_dirs = _resolve_urdf(raw["urdf"], path)
+
+
+def _fingers(raw: dict[str, Any], where: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """``fingers`` and ``fingertip_frames`` (M,): non-empty lists of names of equal length."""
     fingers = raw.get("fingers")
     frames = raw.get("fingertip_frames")
     if (
@@ -294,13 +299,19 @@ def parse_robot_config(path: Path) -> RobotConfig:
             f"{where}: 'fingers' and 'fingertip_frames' must be lists of names of equal length, got "
             f"{shorten(fingers)} and {shorten(frames)}"
         )
-    joints = raw.get("joints", {})
-    jwhere = f"{where} [joints]"
+    return tuple(fingers), tuple(frames)
+
+
+def _torque_limit(joints: dict[str, Any], where: str) -> float | dict[str, float]:
+    """``[joints] torque_limit`` [N m]: one positive number, or a table joint name -> positive number."""
     tl = joints.get("torque_limit")
     if isinstance(tl, dict):
-        torque_limit: float | dict[str, float] = {str(k): _float(tl, k, jwhere) for k in tl}
-    else:
-        torque_limit = _float(joints, "torque_limit", jwhere)
+        return {str(k): _float(tl, k, where) for k in tl}
+    return _float(joints, "torque_limit", where)
+
+
+def _postures(raw: dict[str, Any], where: str) -> dict[str, dict[str, float]]:
+    """``[postures.NAME]`` tables: posture name -> joint name -> angle [rad]."""
     postures: dict[str, dict[str, float]] = {}
     for pname, table in raw.get("postures", {}).items():
         if not isinstance(table, dict):
@@ -310,34 +321,85 @@ def parse_robot_config(path: Path) -> RobotConfig:
             if isinstance(val, bool) or not isinstance(val, int | float) or not math.isfinite(val):
                 raise ConfigError(f"{where} [postures.{pname}]: {jn} must be an angle [rad], got {shorten(val)}")
             postures[str(pname)][str(jn)] = float(val)
+    return postures
+
+
+def _regions(raw: dict[str, Any], where: str) -> dict[str, str]:
+    """``[regions]``: glove region (of the hand-region vocabulary) -> link name."""
     regions = raw.get("regions", {})
     if not isinstance(regions, dict) or not all(isinstance(v, str) for v in regions.values()):
         raise ConfigError(f"{where} [regions]: expected a table glove region -> link name")
     unknown = sorted(r for r in regions if canonical_region(r) is None)
     if unknown:
         raise ConfigError(f"{where} [regions]: unknown hand regions {unknown}; valid regions: {vocabulary_text()}")
-    scene = raw.get("scene", {})
-    swhere = f"{where} [scene]"
-    return RobotConfig(
-        name=str(raw.get("name", path.stem)),
-        source=path,
-        urdf_path=urdf_path,
-        mesh_dirs=mesh_dirs,
-        fingers=tuple(fingers),
-        fingertip_frames=tuple(frames),
+    return {str(k): str(v) for k, v in regions.items()}
+
+
+class _JointParameters(TypedDict):
+    tip_radius: float
+    damping: float
+    armature: float
+    frictionloss: float
+
+
+class _ScenePose(TypedDict):
+    palm_pos: NDArray[np.float64]
+    palm_rpy: NDArray[np.float64]
+    object_pos: NDArray[np.float64]
+    object_rpy: NDArray[np.float64]
+    floor_z: float
+    camera_offset: NDArray[np.float64]
+
+
+def _joint_parameters(raw: dict[str, Any], where: str) -> _JointParameters:
+    """``tip_radius`` [m] and the ``[joints]`` damping, armature, friction loss (default 0) of the config."""
+    joints = raw.get("joints", {})
+    jwhere = f"{where} [joints]"
+    return _JointParameters(
         tip_radius=_float(raw, "tip_radius", where),
-        torque_limit=torque_limit,
         damping=_float(joints, "damping", jwhere, 0.0),
         armature=_float(joints, "armature", jwhere, 0.0),
         frictionloss=_float(joints, "frictionloss", jwhere, 0.0),
-        postures=postures,
-        regions={str(k): str(v) for k, v in regions.items()},
+    )
+
+
+def _scene_pose(raw: dict[str, Any], where: str) -> _ScenePose:
+    """The ``[scene]`` table: palm and object poses, floor height, camera offset (with their defaults)."""
+    scene = raw.get("scene", {})
+    swhere = f"{where} [scene]"
+    return _ScenePose(
         palm_pos=_vec3(scene, "palm_pos", [0.0, 0.0, 0.0], swhere),
         palm_rpy=_vec3(scene, "palm_rpy", [0.0, 0.0, 0.0], swhere),
         object_pos=_vec3(scene, "object_pos", [0.0, 0.0, 0.0], swhere),
         object_rpy=_vec3(scene, "object_rpy", [0.0, 0.0, 0.0], swhere),
         floor_z=_float_any(scene, "floor_z", -0.3, swhere),
         camera_offset=_vec3(scene, "camera_offset", [0.28, -0.30, 0.20], swhere),
+    )
+
+
+def parse_robot_config(path: Path) -> RobotConfig:
+    """Read and check one robot TOML (frames are checked against the URDF by ``load_hand``)."""
+    path = Path(path)
+    raw = _read_toml(path)
+    where = str(path)
+    _check_layout(raw, where)
+    urdf_path, mesh_dirs = _resolve_urdf(raw["urdf"], path)
+    fingers, frames = _fingers(raw, where)
+    torque_limit = _torque_limit(raw.get("joints", {}), f"{where} [joints]")
+    postures = _postures(raw, where)
+    regions = _regions(raw, where)
+    return RobotConfig(
+        name=str(raw.get("name", path.stem)),
+        source=path,
+        urdf_path=urdf_path,
+        mesh_dirs=mesh_dirs,
+        fingers=fingers,
+        fingertip_frames=frames,
+        torque_limit=torque_limit,
+        postures=postures,
+        regions=regions,
+        **_joint_parameters(raw, where),
+        **_scene_pose(raw, where),
         raw=raw,
     )
 

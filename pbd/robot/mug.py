@@ -35,10 +35,18 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pbd.errors import SceneError
 from pbd.objects.cylinder import cylinder_inertia
 from pbd.objects.mount import is_hand_mounted
 from pbd.objects.mug import MUG, CfiFrame, MugGeometry, cfi_frame, handle_angle, support_feet
+from pbd.robot.replica import (
+    OBJECT_BODY,
+    ObjectReplica,
+    add_object_body,
+    check_fixture,
+    contact_geom_kwargs,
+    quat_z_to,
+)
+from pbd.sensing import SensorLayout
 
 __all__ = [
     "GLOVE_OBJECT_KINDS",
@@ -67,10 +75,12 @@ default, like the fingertips (5 ms and 2 ms made the Allegro reorientation track
 SUPPORT_FRICTION = 0.8
 """Sliding friction of the feet on the support pads (that of the fingertips)."""
 _PAD_THICKNESS = 0.004
+_MUG_RGBA = [0.86, 0.87, 0.9, 1.0]
+_SUPPORT_RGBA = [0.45, 0.35, 0.25, 1.0]
 
 
-def is_glove_layout(layout: Any) -> bool:
-    """Are the sensors of ``layout`` on the hand? (:func:`pbd.objects.is_hand_mounted`)"""
+def is_glove_layout(layout: SensorLayout) -> bool:
+    """Are the sensors of ``layout`` on the hand? (:func:`pbd.objects.is_hand_mounted`)."""
     return is_hand_mounted(layout)
 
 
@@ -80,13 +90,101 @@ def _rotation(quat: ArrayLike) -> NDArray[np.float64]:
     return mat.reshape(3, 3)
 
 
-def _quat_z_to(n: NDArray[np.float64]) -> list[float]:
-    """Unit quaternion (w, x, y, z) rotating +z onto unit vector n."""
-    c = float(n[2])
-    if c < -1.0 + 1e-12:
-        return [0.0, 1.0, 0.0, 0.0]
-    q = np.array([1.0 + c, -n[1], n[0], 0.0])
-    return list(q / np.linalg.norm(q))
+def _add_handle(body: mujoco.MjsBody, mug: MugGeometry, handle: float, contact: dict[str, Any]) -> list[str]:
+    """The handle, a "C" of three capsules in the plane of the axis and direction ``handle`` [rad]."""
+    u = np.array([math.cos(handle), math.sin(handle), 0.0])
+    half = 0.5 * mug.handle_span
+    r_out = mug.radius + mug.handle_offset
+    segments = [
+        (mug.radius - 0.002, r_out, -half, -half),
+        (r_out, r_out, -half, half),
+        (r_out, mug.radius - 0.002, half, half),
+    ]
+    names = []
+    for k, (ra, rb, za, zb) in enumerate(segments):
+        a = np.array([ra * u[0], ra * u[1], za])
+        b = np.array([rb * u[0], rb * u[1], zb])
+        name = f"object_handle{k}"
+        body.add_geom(
+            name=name,
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[*a, *b],
+            size=[mug.handle_radius, 0.0, 0.0],
+            rgba=_MUG_RGBA,
+            **contact,
+        )
+        names.append(name)
+    return names
+
+
+def _add_support(
+    spec: mujoco.MjSpec,
+    body: mujoco.MjsBody,
+    feet: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
+    pose: tuple[NDArray[np.float64], NDArray[np.float64]],
+    rest: dict[str, Any],
+    floor_z: float | None,
+) -> list[str]:
+    """Feet on the mug, and on body ``mug_support`` the pads they rest on (and posts down to ``floor_z``).
+
+    Parameters
+    ----------
+    feet : list of (point (3,) [m], normal (3,))
+        Mug frame (:func:`pbd.objects.support_feet`).
+    pose : (pos (3,) [m], rotation (3, 3))
+        Mug frame in the world.
+    rest : dict
+        Contact keywords of the feet and pads.
+
+    Returns
+    -------
+    list of str
+        The feet's geom names (collision geoms of the object).
+    """
+    pos, rot = pose
+    sup = spec.worldbody.add_body(name=MUG_SUPPORT_BODY, pos=[0.0, 0.0, 0.0])
+    names = []
+    for k, (p, n) in enumerate(feet):
+        centre = p - _FOOT_RADIUS * n  # flush with the surface: touches the pad tangent at p
+        body.add_geom(
+            name=f"object_foot{k}",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[_FOOT_RADIUS, 0, 0],
+            pos=list(centre),
+            contype=_SUPPORT_BIT,
+            conaffinity=_SUPPORT_BIT,
+            group=3,
+            rgba=[0.3, 0.3, 0.3, 0.0],
+            **rest,
+        )
+        nw = rot @ n
+        pad_c = rot @ p + pos + 0.5 * _PAD_THICKNESS * nw
+        sup.add_geom(
+            name=f"mug_support_pad{k}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            pos=list(pad_c),
+            quat=list(quat_z_to(nw)),
+            size=[0.006, 0.006, 0.5 * _PAD_THICKNESS],
+            contype=_SUPPORT_BIT,
+            conaffinity=_SUPPORT_BIT,
+            rgba=_SUPPORT_RGBA,
+            **rest,
+        )
+        if floor_z is not None and pad_c[2] - floor_z > 0.01:  # a post down to the floor (drawn only)
+            top = pad_c + 0.5 * _PAD_THICKNESS * nw
+            sup.add_geom(
+                name=f"mug_support_post{k}",
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                fromto=[top[0], top[1], top[2] - 0.002, top[0], top[1], floor_z],
+                size=[0.003, 0.0, 0.0],
+                contype=0,
+                conaffinity=0,
+                density=0.0,
+                rgba=_SUPPORT_RGBA,
+                group=1,
+            )
+        names.append(f"object_foot{k}")
+    return names
 
 
 def add_mug(
@@ -105,7 +203,7 @@ def add_mug(
     solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0),
     support_solref: tuple[float, float] = SUPPORT_SOLREF,
     support_friction: float = SUPPORT_FRICTION,
-) -> Any:
+) -> ObjectReplica:
     """Add the mug (body ``object``) and its support to ``spec``; return the ObjectReplica (no pads).
 
     Parameters
@@ -128,105 +226,35 @@ def add_mug(
 
     Returns
     -------
-    pbd.robot.objects.ObjectReplica
+    pbd.robot.replica.ObjectReplica
         ``pad_sites`` and ``pad_sensors`` are empty (the glove is on the hand).
     """
-    from pbd.robot.objects import FIXTURES, OBJECT_BODY, ObjectReplica
-
-    if fixture not in FIXTURES:
-        raise SceneError(f"unknown object fixture {fixture!r}; valid: {list(FIXTURES)}")
+    check_fixture(fixture)
     pos = np.asarray(pos, dtype=np.float64)
     quat = np.asarray(quat, dtype=np.float64)
     rot = _rotation(quat)
-    body = spec.worldbody.add_body(name=OBJECT_BODY, pos=list(pos), quat=list(quat))
-    body.mass = mug.mass
-    body.inertia = list(cylinder_inertia(mug.mass, mug.radius, mug.height))
-    body.ipos = [0.0, 0.0, 0.0]
-    body.iquat = [1.0, 0.0, 0.0, 0.0]
-    body.explicitinertial = True
-    joint_name: str | None = None
-    if fixture == "free":
-        joint_name = "object_free"
-        body.add_freejoint(name=joint_name)
-    elif fixture == "hinge":
-        joint_name = "object_hinge"
-        hinge = body.add_joint(name=joint_name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0.0, 0.0, 1.0])
-        hinge.damping = [hinge_damping, 0.0, 0.0]
-    contact = dict(friction=list(friction), solref=list(solref), solimp=list(solimp), condim=4, density=0.0)
-    rest = dict(contact, solref=list(support_solref), friction=[support_friction, *friction[1:]])
-    colour = [0.86, 0.87, 0.9, 1.0]
-    geoms = ["object_mug"]
+    body, joint = add_object_body(
+        spec,
+        pos=pos,
+        quat=quat,
+        mass=mug.mass,
+        inertia=cylinder_inertia(mug.mass, mug.radius, mug.height),
+        fixture=fixture,
+        hinge_damping=hinge_damping,
+    )
+    contact = dict(contact_geom_kwargs(friction, solref, solimp), density=0.0)
     body.add_geom(
         name="object_mug",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
         size=[mug.radius, 0.5 * mug.height, 0.0],
-        rgba=colour,
+        rgba=_MUG_RGBA,
         **contact,
     )
+    geoms = ["object_mug"]
     if handle is not None:
-        u = np.array([math.cos(handle), math.sin(handle), 0.0])
-        half = 0.5 * mug.handle_span
-        r_out = mug.radius + mug.handle_offset
-        segments = [
-            (mug.radius - 0.002, r_out, -half, -half),
-            (r_out, r_out, -half, half),
-            (r_out, mug.radius - 0.002, half, half),
-        ]
-        for k, (ra, rb, za, zb) in enumerate(segments):
-            a = np.array([ra * u[0], ra * u[1], za])
-            b = np.array([rb * u[0], rb * u[1], zb])
-            name = f"object_handle{k}"
-            body.add_geom(
-                name=name,
-                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                fromto=[*a, *b],
-                size=[mug.handle_radius, 0.0, 0.0],
-                rgba=colour,
-                **contact,
-            )
-            geoms.append(name)
+        geoms += _add_handle(body, mug, handle, contact)
     feet = support_feet(mug, rot) if (support and fixture == "free") else []
     if feet:
-        sup = spec.worldbody.add_body(name=MUG_SUPPORT_BODY, pos=[0.0, 0.0, 0.0])
-        for k, (p, n) in enumerate(feet):
-            centre = p - _FOOT_RADIUS * n  # flush with the surface: touches the pad tangent at p
-            body.add_geom(
-                name=f"object_foot{k}",
-                type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                size=[_FOOT_RADIUS, 0, 0],
-                pos=list(centre),
-                contype=_SUPPORT_BIT,
-                conaffinity=_SUPPORT_BIT,
-                group=3,
-                rgba=[0.3, 0.3, 0.3, 0.0],
-                **rest,
-            )
-            pw = rot @ p + pos
-            nw = rot @ n
-            pad_c = pw + 0.5 * _PAD_THICKNESS * nw
-            sup.add_geom(
-                name=f"mug_support_pad{k}",
-                type=mujoco.mjtGeom.mjGEOM_BOX,
-                pos=list(pad_c),
-                quat=_quat_z_to(nw),
-                size=[0.006, 0.006, 0.5 * _PAD_THICKNESS],
-                contype=_SUPPORT_BIT,
-                conaffinity=_SUPPORT_BIT,
-                rgba=[0.45, 0.35, 0.25, 1.0],
-                **rest,
-            )
-            if floor_z is not None and pad_c[2] - floor_z > 0.01:  # a post down to the floor (drawn only)
-                top = pad_c + 0.5 * _PAD_THICKNESS * nw
-                sup.add_geom(
-                    name=f"mug_support_post{k}",
-                    type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                    fromto=[top[0], top[1], top[2] - 0.002, top[0], top[1], floor_z],
-                    size=[0.003, 0.0, 0.0],
-                    contype=0,
-                    conaffinity=0,
-                    density=0.0,
-                    rgba=[0.45, 0.35, 0.25, 1.0],
-                    group=1,
-                )
-            geoms.append(f"object_foot{k}")
-    return ObjectReplica(body=OBJECT_BODY, joint=joint_name, geoms=tuple(geoms), pad_sites=(), pad_sensors=())
+        rest = dict(contact, solref=list(support_solref), friction=[support_friction, *friction[1:]])
+        geoms += _add_support(spec, body, feet, (pos, rot), rest, floor_z)
+    return ObjectReplica(body=OBJECT_BODY, joint=joint, geoms=tuple(geoms), pad_sites=(), pad_sensors=())

@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -22,14 +22,24 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from pbd.errors import SceneError
-from pbd.objects import MugGeometry, handle_angle, is_hand_mounted
+from pbd.objects import MugGeometry, ObjectShape, handle_angle, is_hand_mounted
+from pbd.robot.fingertip_contacts import FingertipContacts, read_fingertip_contacts
 from pbd.robot.hand_model import HandModel, load_hand
 from pbd.robot.mug import add_mug
-from pbd.robot.objects import FIXTURES, ObjectReplica, add_object_replica
+from pbd.robot.objects import add_object_replica, replica_shape
+from pbd.robot.replica import ObjectReplica, check_fixture
 from pbd.robot.urdf import WORLD_LINK
 from pbd.sensing import SensorLayout, matsuo_prism
 
-__all__ = ["CONTACT_SETTINGS", "ContactSettings", "Scene", "build_scene", "default_object_pose", "rpy_to_quat"]
+__all__ = [
+    "CONTACT_SETTINGS",
+    "ContactSettings",
+    "FingertipContacts",
+    "Scene",
+    "build_scene",
+    "default_object_pose",
+    "rpy_to_quat",
+]
 
 
 @dataclass(frozen=True)
@@ -332,10 +342,11 @@ class Scene:
         return self.data.sensordata[self._ix.pad_sensor_adr].copy()
 
     def fingertip_contacts(self) -> FingertipContacts:
-        """Force each fingertip applies to the object, contact points, and which tips touch it."""
-        from pbd.robot.contact_sensing import fingertip_contacts
+        """Force each fingertip applies to the object, contact points, and which tips touch it.
 
-        return fingertip_contacts(self)
+        See :func:`pbd.robot.fingertip_contacts.read_fingertip_contacts` (after ``mj_forward``).
+        """
+        return read_fingertip_contacts(self.model, self.data, self._tip_of_geom, self._is_object_geom, self._tip_bodies)
 
     def contact_pairs(self) -> list[tuple[str, str]]:
         """(body1, body2) names of every active contact (after forward)."""
@@ -366,30 +377,10 @@ class Scene:
         return bad
 
 
-@dataclass(frozen=True)
-class FingertipContacts:
-    """What each fingertip does to the object, world frame (after ``mj_forward``).
-
-    Attributes
-    ----------
-    forces : ndarray, (M, 3) [N]
-        Sum over the tip's contacts with the object of the force ON the object (pointing into
-        it for a pushing tip). Zero for a tip without contact.
-    points : ndarray, (M, 3) [m]
-        Mean contact position; the tip sphere centre for a tip without contact (never NaN).
-    in_contact : ndarray of bool, (M,)
-    n_contacts : ndarray of int, (M,)
-    """
-
-    forces: NDArray[np.float64]
-    points: NDArray[np.float64]
-    in_contact: NDArray[np.bool_]
-    n_contacts: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
-
-
 def _exclude_palm_neighbours(spec: mujoco.MjSpec, hand: HandModel) -> None:
-    """The world-welded root link collides with its children unless excluded (MuJoCo filters
-    parent-child pairs only when the parent moves).
+    """Exclude the contacts of the world-welded root link with its children.
+
+    They would collide otherwise: MuJoCo filters parent-child pairs only when the parent moves.
     """
     for child in hand.urdf.root_children:
         spec.add_exclude(bodyname1=hand.urdf.root_link, bodyname2=child)
@@ -493,18 +484,20 @@ def _mat_quat(rot: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def default_object_pose(
-    hand: HandModel, shape: object | None = None
+    hand: HandModel, shape: ObjectShape | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """World pose (pos (3,) [m], quat wxyz (4,)) of the layout frame that puts ``shape``'s own frame
-    (centre, axis) where the robot TOML's ``[scene] object_pos`` / ``object_rpy`` put the reference
-    prism's. For the reference prism (centre at the layout origin, axis z) that is the TOML pose itself.
+    """World pose (pos (3,) [m], quat wxyz (4,)) of the layout frame of ``shape`` in the robot's scene.
+
+    The pose puts ``shape``'s own frame (centre, axis) where the robot TOML's ``[scene] object_pos`` /
+    ``object_rpy`` put the reference prism's. For the reference prism (centre at the layout origin,
+    axis z) that is the TOML pose itself.
     """
     pos = np.asarray(hand.config.object_pos, dtype=np.float64)
     rot = _quat_mat(rpy_to_quat(hand.config.object_rpy))
     if shape is None:
         return pos.copy(), rpy_to_quat(hand.config.object_rpy)
-    r_local = np.asarray(shape.rotation)  # type: ignore[attr-defined]
-    c_local = np.asarray(shape.centre)  # type: ignore[attr-defined]
+    r_local = np.asarray(shape.rotation)
+    c_local = np.asarray(shape.centre)
     rot_w = rot @ r_local.T  # world <- layout
     return pos - rot_w @ c_local, _mat_quat(rot_w)
 
@@ -534,7 +527,7 @@ def build_scene(
     hinge_damping: float = 0.005,
     timestep: float | None = None,
     object_pose: tuple[ArrayLike, ArrayLike] | None = None,
-    shape: object | None = None,
+    shape: ObjectShape | None = None,
 ) -> Scene:
     """Assemble hand + object replica + floor into a MuJoCo model (MjSpec) and return a Scene.
 
@@ -574,8 +567,7 @@ def build_scene(
         hand = load_hand(hand)
     if layout is None:
         layout = matsuo_prism()
-    if fixture not in FIXTURES:
-        raise SceneError(f"unknown object fixture {fixture!r}; valid: {list(FIXTURES)}")
+    check_fixture(fixture)
     try:
         spec = mujoco.MjSpec.from_string(hand.urdf.mujoco_xml)
     except ValueError as exc:
@@ -585,13 +577,7 @@ def build_scene(
     _finish_hand(spec, hand, settings)
     hand_mounted = is_hand_mounted(layout)
     if shape is None and not hand_mounted and (layout.object or {}).get("kind") != "hexagonal_prism":
-        from pbd.errors import LayoutError
-        from pbd.objects import object_of_layout
-
-        try:
-            shape = object_of_layout(layout)
-        except LayoutError as exc:
-            raise SceneError(f"no replica for layout {layout.name!r}: {exc}") from None
+        shape = replica_shape(layout)
     if object_pose is None:
         pose = default_object_pose(hand, None if hand_mounted else shape)
     else:
@@ -611,7 +597,7 @@ def build_scene(
             solref=settings.solref,
             solimp=settings.solimp,
         )
-    centre = shape.centre if shape is not None else np.zeros(3)  # type: ignore[attr-defined]
+    centre = shape.centre if shape is not None else np.zeros(3)
     _add_world(spec, hand, floor, pose[0] + _quat_mat(pose[1]) @ centre)
     try:
         model = spec.compile()
