@@ -1,5 +1,7 @@
-"""A rectangular box: a prism over a rectangle, faces ``face0`` (+x) ``face1`` (+y) ``face2`` (-x) ``face3`` (-y),
-``bottom`` (-z) and ``top`` (+z) in its local frame (centre at the origin).
+"""A rectangular box: a prism over a rectangle.
+
+Faces ``face0`` (+x) ``face1`` (+y) ``face2`` (-x) ``face3`` (-y), ``bottom`` (-z) and ``top`` (+z)
+in its local frame (centre at the origin).
 """
 
 from __future__ import annotations
@@ -36,4 +38,5 @@ class Box(ConvexPrism):
         super().__post_init__()
 
     def params(self) -> dict[str, Any]:
+        """The shape's own parameters (JSON-ready), without pose and mass."""
         return {"size": self.dims.tolist()}

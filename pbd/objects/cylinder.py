@@ -56,6 +56,7 @@ class Cylinder(ObjectShape):
 
     @property
     def size(self) -> NDArray[np.float64]:
+        """Extents (3,) [m] along the local x, y, z axes: diameter, diameter, height."""
         return np.array([2 * self.radius, 2 * self.radius, self.height])
 
     @classmethod
@@ -93,7 +94,7 @@ class Cylinder(ObjectShape):
         return cands[j, rows], normals[j, rows]
 
     def surface_of(self, p: NDArray[np.float64]) -> list[str]:
-        """ "side", "bottom" or "top" for each layout-frame point (K, 3) (the surface nearest to it)."""
+        """The surface ("side", "bottom" or "top") nearest to each layout-frame point (K, 3)."""
         _, n = self._closest_local(self.to_local(np.asarray(p).reshape(-1, 3)))
         return ["bottom" if nz < -0.5 else "top" if nz > 0.5 else "side" for nz in n[:, 2]]
 
@@ -131,4 +132,5 @@ class Cylinder(ObjectShape):
         return pts, nrm
 
     def params(self) -> dict[str, Any]:
+        """The shape's own parameters (JSON-ready), without pose and mass."""
         return {"radius": self.radius, "height": self.height}

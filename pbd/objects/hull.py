@@ -25,12 +25,14 @@ class ConvexHullShape(Polytope):
     kind = "hull"
 
     def params(self) -> dict[str, Any]:
+        """The shape's own parameters (JSON-ready), without pose and mass."""
         return {"vertices": self.vertices.tolist()}
 
 
 def convex_hull(points: ArrayLike, *, name: str = "object", mass: float | None = None) -> ConvexHullShape:
-    """Convex hull of points (K, 3) [m] (K >= 4, not all in one plane), local frame = layout frame
-    translated to the points' centroid.
+    """Convex hull of points (K, 3) [m] (K >= 4, not all in one plane).
+
+    Its local frame is the layout frame translated to the points' centroid.
     """
     from scipy.spatial import ConvexHull, QhullError
 

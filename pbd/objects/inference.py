@@ -25,7 +25,6 @@ surface's); the pads that do not are named in a LayoutError.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,6 +37,7 @@ from pbd.objects.polytope import Polytope
 from pbd.objects.prism import ConvexPrism, polygon_from_lines
 from pbd.objects.shape import ObjectShape, frame_from_axis
 from pbd.objects.triangles import _closest_chunk, chunk_size, triangle_normals
+from pbd.sensing.layout import SensorLayout
 
 __all__ = [
     "ANGLE_TOL",
@@ -64,7 +64,7 @@ DEFAULT_PAD_RADIUS = 0.00475
 """[m] FlexiForce pad (9.5 mm disc), when the layout gives no pad size."""
 
 
-def pad_radius(layout: Any) -> float:
+def pad_radius(layout: SensorLayout) -> float:
     """Pad radius [m]: the layout object's ``pad_diameter`` / 2, else 4.75 mm (at most 0.45 x the pad spacing)."""
     obj = getattr(layout, "object", None) or {}
     if "pad_diameter" in obj:
@@ -284,7 +284,9 @@ def pads_off_surface(
     pos_tol: float = POSITION_TOL,
     normal_tol: float = NORMAL_TOL,
 ) -> NDArray[np.bool_]:
-    """(N,) True for each pad not on the surface: farther than ``pos_tol`` from every surface patch whose
+    """Which pads are not on the surface of ``shape``: (N,) bool.
+
+    A pad is off the surface when it is farther than ``pos_tol`` from every surface patch whose
     normal is within ``normal_tol`` of the pad's (the pad can sit on an edge or a vertex of a polytope).
     """
     pos = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
@@ -331,7 +333,7 @@ def label_pads(shape: ObjectShape, names: tuple[str, ...], positions: NDArray[np
     return dict(zip(names, labels, strict=True))
 
 
-def _raise_off(layout: Any, shape: ObjectShape | None, off: NDArray[np.bool_], what: str) -> None:
+def _raise_off(layout: SensorLayout, shape: ObjectShape | None, off: NDArray[np.bool_], what: str) -> None:
     bad = [layout.names[i] for i in np.flatnonzero(off)]
     shown = ", ".join(repr(b) for b in bad[:8]) + (f" and {len(bad) - 8} more" if len(bad) > 8 else "")
     raise LayoutError(
@@ -341,7 +343,7 @@ def _raise_off(layout: Any, shape: ObjectShape | None, off: NDArray[np.bool_], w
     )
 
 
-def infer_object(layout: Any, *, pad_thickness: float = 0.0, name: str | None = None) -> ObjectShape:
+def infer_object(layout: SensorLayout, *, pad_thickness: float = 0.0, name: str | None = None) -> ObjectShape:
     """The solid the pads of ``layout`` lie on (see the module docstring); ``pads`` labelled.
 
     Parameters
@@ -369,18 +371,17 @@ def infer_object(layout: Any, *, pad_thickness: float = 0.0, name: str | None = 
     for axis in _axis_candidates(nrm):
         prism = _prism_about(axis, pos, nrm, r_pad, name)
         cyl = _cylinder_about(axis, pos, nrm, r_pad, name)
-        off_p = pads_off_surface(prism[0], pos, nrm) if prism is not None else None
+        p_shape = prism[0] if prism is not None else None
+        off_p = pads_off_surface(p_shape, pos, nrm) if p_shape is not None else None
         off_c = pads_off_surface(cyl, pos, nrm) if cyl is not None else None
-        if prism is not None and not off_p.any():
-            many = len(getattr(prism[0], "polygon", ())) > MAX_COLUMN_FACES
-            fits.append(cyl if (cyl is not None and many and not off_c.any()) else prism[0])
-        elif cyl is not None and not off_c.any():
+        cyl_fits = cyl is not None and off_c is not None and not off_c.any()
+        if p_shape is not None and off_p is not None and not off_p.any():
+            many = len(getattr(p_shape, "polygon", ())) > MAX_COLUMN_FACES
+            fits.append(cyl if (cyl is not None and many and cyl_fits) else p_shape)
+        elif cyl is not None and cyl_fits:
             fits.append(cyl)
-        partial += [
-            (sh[0] if isinstance(sh, tuple) else sh, off)
-            for sh, off in ((prism, off_p), (cyl, off_c))
-            if sh is not None
-        ]
+        candidates: tuple[tuple[ObjectShape | None, NDArray[np.bool_] | None], ...] = ((p_shape, off_p), (cyl, off_c))
+        partial += [(sh, off) for sh, off in candidates if sh is not None and off is not None]
     if not fits and partial:  # a recognised shape with a few pads off it: name them
         shape, off = min(partial, key=lambda t: int(t[1].sum()))
         if off.sum() <= max(1, 0.1 * len(pos)):

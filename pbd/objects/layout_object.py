@@ -21,9 +21,10 @@ A layout loaded from a file reads a mesh file once and keeps its vertices and fa
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
+from numpy.typing import NDArray
 
 from pbd.errors import LayoutError
 from pbd.objects.box import Box
@@ -33,6 +34,7 @@ from pbd.objects.inference import infer_object, label_pads, pads_off_surface
 from pbd.objects.mesh import MeshShape
 from pbd.objects.prism import ConvexPrism
 from pbd.objects.shape import ObjectShape, frame_from_axis
+from pbd.sensing.layout import SensorLayout
 from pbd.sensing.mesh_file import embed_mesh
 
 __all__ = ["OBJECT_KINDS", "embed_mesh", "object_from_dict", "object_of_layout"]
@@ -55,9 +57,15 @@ def _num(obj: dict[str, Any], key: str, where: str, default: float | None = None
     return v
 
 
-def _vec(obj: dict[str, Any], key: str, where: str, default: list[float] | None) -> np.ndarray | None:
+class _Pose(TypedDict):
+    centre: NDArray[np.float64]
+    rotation: NDArray[np.float64]
+
+
+def _vec(obj: dict[str, Any], key: str, where: str) -> NDArray[np.float64] | None:
+    """The 3-vector ``obj[key]`` (non-zero but for the centre); None when the key is absent."""
     if key not in obj:
-        return None if default is None else np.asarray(default, dtype=np.float64)
+        return None
     try:
         v = np.asarray(obj[key], dtype=np.float64)
     except (TypeError, ValueError):
@@ -67,19 +75,22 @@ def _vec(obj: dict[str, Any], key: str, where: str, default: list[float] | None)
     return v
 
 
-def _pose(obj: dict[str, Any], where: str) -> dict[str, Any]:
-    centre = _vec(obj, "centre", where, [0.0, 0.0, 0.0])
-    axis = _vec(obj, "axis", where, [0.0, 0.0, 1.0])
-    x_axis = _vec(obj, "x_axis", where, None)
-    return {"centre": centre, "rotation": frame_from_axis(axis, x_axis)}
+def _pose(obj: dict[str, Any], where: str) -> _Pose:
+    """Centre (3,) [m] (default the origin) and rotation (3, 3) (axis default z) of the shape in the layout frame."""
+    centre = _vec(obj, "centre", where)
+    axis = _vec(obj, "axis", where)
+    x_axis = _vec(obj, "x_axis", where)
+    return _Pose(
+        centre=np.zeros(3) if centre is None else centre,
+        rotation=frame_from_axis(np.array([0.0, 0.0, 1.0]) if axis is None else axis, x_axis),
+    )
 
 
-def object_from_dict(obj: dict[str, Any], layout: Any = None, *, where: str = "layout") -> ObjectShape:
+def object_from_dict(obj: dict[str, Any], layout: SensorLayout | None = None, *, where: str = "layout") -> ObjectShape:
     """The shape of an explicit ``object`` entry (see the module docstring); ``layout`` for ``hull``."""
     kind = obj.get("kind")
     mass = _num(obj, "mass", where) if "mass" in obj else None
     name = str(obj.get("name", getattr(layout, "name", "object")))
-    common = {"mass": mass, "name": name}
     if kind in ("prism", "hexagonal_prism"):
         pose = _pose(obj, where)
         height = _num(obj, "height", where)
@@ -90,7 +101,7 @@ def object_from_dict(obj: dict[str, Any], layout: Any = None, *, where: str = "l
                 raise LayoutError(f"{where}: object polygon must be a list of [x, y] pairs [m]") from None
             if poly.ndim != 2 or poly.shape[1] != 2:
                 raise LayoutError(f"{where}: object polygon must be a list of [x, y] pairs [m], got shape {poly.shape}")
-            return ConvexPrism(polygon=poly, height=height, **pose, **common)
+            return ConvexPrism(polygon=poly, height=height, **pose, mass=mass, name=name)
         n = obj.get("n_faces", 6)
         if kind == "hexagonal_prism":
             n = 6
@@ -101,7 +112,7 @@ def object_from_dict(obj: dict[str, Any], layout: Any = None, *, where: str = "l
         else:
             apothem = _num(obj, "circumradius", where) * math.cos(math.pi / n)
         phase = float(obj.get("phase", 0.0))
-        return ConvexPrism.regular(n, apothem, height, phase=phase, **pose, **common)
+        return ConvexPrism.regular(n, apothem, height, phase=phase, **pose, mass=mass, name=name)
     if kind == "box":
         size = obj.get("size")
         try:
@@ -110,16 +121,20 @@ def object_from_dict(obj: dict[str, Any], layout: Any = None, *, where: str = "l
             dims = np.zeros(0)
         if dims.shape != (3,):
             raise LayoutError(f"{where}: object of kind 'box' needs size [x, y, z] [m], got {size!r}")
-        return Box(dims=dims, **_pose(obj, where), **common)
+        return Box(dims=dims, **_pose(obj, where), mass=mass, name=name)
     if kind in ("cylinder", "mug"):
         return Cylinder(
-            radius=_num(obj, "radius", where), height=_num(obj, "height", where), **_pose(obj, where), **common
+            radius=_num(obj, "radius", where),
+            height=_num(obj, "height", where),
+            **_pose(obj, where),
+            mass=mass,
+            name=name,
         )
     if kind == "hull":
         if layout is None:
             raise LayoutError(f"{where}: an object of kind 'hull' is the hull of the layout's pads: give the layout")
         t = float(obj.get("pad_thickness", 0.0))
-        return convex_hull(np.asarray(layout.positions) - t * np.asarray(layout.normals), **common)
+        return convex_hull(np.asarray(layout.positions) - t * np.asarray(layout.normals), mass=mass, name=name)
     if kind == "mesh":
         if "vertices" not in obj:
             raise LayoutError(
@@ -135,11 +150,11 @@ def object_from_dict(obj: dict[str, Any], layout: Any = None, *, where: str = "l
             ) from None
         if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3 or f.min() < 0 or f.max() >= len(v):
             raise LayoutError(f"{where}: object mesh vertices must be (V, 3) and faces (F, 3) indices into them")
-        return MeshShape(vertices=v, faces=f, file=obj.get("file"), **common)
+        return MeshShape(vertices=v, faces=f, file=obj.get("file"), mass=mass, name=name)
     raise LayoutError(f"{where}: object kind {kind!r} is not a solid; valid kinds: {list(OBJECT_KINDS)}")
 
 
-def object_of_layout(layout: Any, *, check: bool = True) -> ObjectShape:
+def object_of_layout(layout: SensorLayout, *, check: bool = True) -> ObjectShape:
     """The object the layout's pads are on: its ``object`` entry when that names a solid, else inferred.
 
     With ``check``, every pad must lie on the surface (LayoutError naming those that do not).

@@ -37,6 +37,7 @@ class MeshShape(Polytope):
             self._mass_props = (vol, com + hull.centre, inertia)
 
     def params(self) -> dict[str, Any]:
+        """The shape's own parameters (JSON-ready), without pose and mass."""
         d: dict[str, Any] = {"vertices": self.vertices.tolist(), "faces": self.faces.tolist()}
         if self.file is not None:
             d["file"] = self.file

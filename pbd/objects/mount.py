@@ -17,9 +17,8 @@ A hand-mounted layout's held object is ``object.held`` (a name of
 
 from __future__ import annotations
 
-from typing import Any
-
 from pbd.errors import LayoutError, unknown_choice
+from pbd.sensing.layout import SensorLayout
 from pbd.sensing.regions import canonical_region, check_hand_regions
 
 __all__ = ["MOUNTS", "is_hand_mounted", "sensor_mount"]
@@ -28,7 +27,7 @@ MOUNTS = ("object", "hand")
 _HAND_KINDS = ("tactile_glove", "glove")
 
 
-def sensor_mount(layout: Any) -> str:
+def sensor_mount(layout: SensorLayout) -> str:
     """``"hand"`` or ``"object"`` (see the module docstring); LayoutError for a bad ``mount`` or region."""
     obj = getattr(layout, "object", None) or {}
     name = getattr(layout, "name", "?")
@@ -42,8 +41,9 @@ def sensor_mount(layout: Any) -> str:
     if obj.get("kind") in _HAND_KINDS:
         return "hand"
     regions = tuple(layout.regions)
-    if regions and all(r is not None for r in regions):
-        distinct = set(regions)
+    named = [r for r in regions if r is not None]
+    if regions and len(named) == len(regions):
+        distinct = set(named)
         known = sum(canonical_region(r) is not None for r in distinct)
         if known and known >= 0.5 * len(distinct):  # a glove (its object entry, if any, is the held mug)
             check_hand_regions(name, regions)
@@ -51,7 +51,7 @@ def sensor_mount(layout: Any) -> str:
     return "object"
 
 
-def is_hand_mounted(layout: Any) -> bool:
+def is_hand_mounted(layout: SensorLayout) -> bool:
     """Are the layout's sensors on the hand (a glove)? Never raises (an unknown region reads as object)."""
     try:
         return sensor_mount(layout) == "hand"

@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from pbd.errors import LayoutError, SceneError
 from pbd.objects.cylinder import Cylinder
 from pbd.objects.mount import is_hand_mounted
+from pbd.sensing.layout import SensorLayout
 
 __all__ = [
     "HELD_OBJECTS",
@@ -95,7 +96,7 @@ HELD_OBJECTS: dict[str, MugGeometry] = {"mug": MUG}
 """Objects a glove demo can name as held (``--object``), by name."""
 
 
-def held_object_name(layout: Any, override: str | None = None) -> str:
+def held_object_name(layout: SensorLayout, override: str | None = None) -> str:
     """Name of the object a hand-mounted layout held: ``override``, else ``object.held``, else "mug"."""
     obj = getattr(layout, "object", None) or {}
     held = override or obj.get("held") or "mug"
@@ -176,7 +177,7 @@ class CfiFrame:
     radius: float
 
 
-def cfi_frame(layout: Any) -> Any:
+def cfi_frame(layout: SensorLayout) -> SensorLayout | CfiFrame:
     """Where the CFI of the robot's contacts on the object of ``layout`` is taken.
 
     Object-mounted sensors: the layout itself (its torque origin and radius). Hand-mounted sensors

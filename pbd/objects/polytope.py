@@ -69,4 +69,5 @@ class Polytope(ObjectShape):
         return sample_triangles(self.vertices, self.faces, n, rng)
 
     def params(self) -> dict[str, Any]:
+        """The shape's own parameters (JSON-ready), without pose and mass."""
         return {"vertices": self.vertices.tolist(), "faces": self.faces.tolist()}

@@ -135,6 +135,7 @@ class ConvexPrism(Polytope):
         return bool(np.ptp(self.apothems) < tol and np.ptp(step) < 1e-6)
 
     def params(self) -> dict[str, Any]:
+        """The shape's own parameters (JSON-ready), without pose and mass."""
         if self.is_regular():
             return {
                 "n_faces": self.n_faces,

@@ -186,8 +186,10 @@ class ObjectShape(ABC):
         return self.to_layout(v), f
 
     def surface_point(self, azimuth: float, height: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The surface point seen from the axis at ``azimuth`` [rad] (about the local z from local x) and
-        ``height`` [m] along the axis, and its outward normal (layout frame).
+        """The surface point seen from the axis at ``azimuth`` and ``height``, and its outward normal.
+
+        ``azimuth`` [rad] is about the local z from local x, ``height`` [m] along the axis; both results
+        (3,) are in the layout frame.
         """
         far = 10.0 * max(self.r_max, 1e-3)
         p = np.array([far * math.cos(azimuth), far * math.sin(azimuth), height])

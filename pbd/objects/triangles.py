@@ -67,8 +67,10 @@ _TREE_ABOVE = 2000
 def _closest_with_tree(
     p: NDArray[np.float64], v: NDArray[np.float64], f: NDArray[np.int64]
 ) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64]]:
-    """Exact closest points on a large mesh: the nearest vertex bounds the distance from above, so
-    only triangles whose bounding sphere comes that near can hold the closest point.
+    """Exact closest points on a large mesh.
+
+    The nearest vertex bounds the distance from above, so only triangles whose bounding sphere comes
+    that near can hold the closest point.
     """
     from scipy.spatial import cKDTree
 
@@ -89,7 +91,14 @@ def _closest_with_tree(
     return out_q, out_f, out_d
 
 
-def _closest_chunk(p, a, b, c, ab, ac):  # type: ignore[no-untyped-def]
+def _closest_chunk(
+    p: NDArray[np.float64],
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    c: NDArray[np.float64],
+    ab: NDArray[np.float64],
+    ac: NDArray[np.float64],
+) -> NDArray[np.float64]:
     """(k, F, 3) closest point of each point on each triangle (Ericson 5.1.5, all regions at once)."""
     p = p[:, None, :]
     ap = p - a
@@ -143,8 +152,10 @@ def _closest_chunk(p, a, b, c, ab, ac):  # type: ignore[no-untyped-def]
 def mesh_mass_properties(
     v: NDArray[np.float64], f: NDArray[np.int64]
 ) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
-    """Volume [m^3], centre of mass (3,) [m] and inertia per unit mass (3, 3) [m^2] about the centre
-    of mass of the solid bounded by a closed, outward-oriented mesh (uniform density).
+    """Volume, centre of mass and inertia of the solid bounded by a closed, outward-oriented mesh.
+
+    Volume [m^3], centre of mass (3,) [m] and inertia per unit mass (3, 3) [m^2] about the centre
+    of mass, for a uniform density.
 
     Each triangle (a, b, c) and the origin span a signed tetrahedron of volume ``a·(b×c)/6``; its
     second moment is ``V/20 (Σ x xᵀ + (Σ x)(Σ x)ᵀ)`` over its vertices (the origin included, zero).

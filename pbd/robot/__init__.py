@@ -1,6 +1,7 @@
-"""Robot hands: HandModel (Pinocchio, from a robot TOML + URDF), the MuJoCo scene around it
-(hand + instrumented object replica + floor, or the glove tasks' mug on its support), what the
-object senses, and grasp postures.
+"""Robot hands: the hand model, the MuJoCo scene around it, what the object senses, grasp postures.
+
+HandModel (Pinocchio, from a robot TOML + URDF), the Scene (hand + instrumented object replica +
+floor, or the glove tasks' mug on its support), pad readings and fingertip contacts, grasp postures.
 
 Importing this package sets ``MUJOCO_GL=egl`` when it is unset (before MuJoCo is imported), so
 offscreen rendering works on machines without a display or GPU.

@@ -14,24 +14,27 @@ import argparse
 import os
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pbd._command_io import Arg, command_io, robot_files
 from pbd.cli_args import integer
 from pbd.errors import RobotModelError
+
+if TYPE_CHECKING:  # the scene module imports MuJoCo: loaded only when a command runs
+    from pbd.robot.scene import Scene
 
 __all__ = ["register"]
 
 _LOG_SUFFIXES = (".h5", ".hdf5")
 
 
-def _source_files(value: Any, args: argparse.Namespace) -> list[str | Path]:
+def _source_files(value: Any, args: argparse.Namespace) -> list[Path]:
     """SCENE_OR_LOG -> the files it reads: the log, or the robot's TOML and URDF."""
     if not value:
         return []
     if Path(value).suffix.lower() in _LOG_SUFFIXES:
-        return [value]
-    return [value, *robot_files(value, args)]
+        return [Path(value)]
+    return [Path(value), *robot_files(value, args)]
 
 
 def register(subparsers: Any) -> None:
@@ -64,7 +67,7 @@ def register(subparsers: Any) -> None:
     r.set_defaults(func=_cmd_robots)
 
 
-def _scene_from_log(path: Path) -> Any:
+def _scene_from_log(path: Path) -> Scene:
     import mujoco
 
     from pbd.errors import LogFormatError

@@ -138,9 +138,9 @@ def solve_fingertip_ik(
     max_iter: int = 300,
     tol: float = 1e-6,
 ) -> tuple[NDArray[np.float64], float]:
-    """Damped least squares on the stacked fingertip position tasks.
+    r"""Damped least squares on the stacked fingertip position tasks.
 
-    .. math:: \\Delta q = J^T (J J^T + \\lambda^2 I)^{-1} e + (I - J^+ J)\\, k (q_{rest} - q)
+    .. math:: \Delta q = J^T (J J^T + \lambda^2 I)^{-1} e + (I - J^+ J)\, k (q_{rest} - q)
 
     with joint limits enforced by clipping. Fingers without a task keep their ``q0`` joints.
 

@@ -124,6 +124,7 @@ class HandModel:
 
     @property
     def name(self) -> str:
+        """The robot's name (its config's)."""
         return self.config.name
 
     def _per_joint(self, value: float | dict[str, float], key: str) -> NDArray[np.float64]:

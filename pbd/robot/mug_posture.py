@@ -13,25 +13,36 @@ clear of the object, at the grasp and at the pre-grasp posture the execution pas
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
+from pbd.robot.hand_model import HandModel
+from pbd.robot.scene import Scene
+
 __all__ = ["clearance_posture", "distal_clearance"]
 
+_MAX_DISTANCE = 0.05
+"""[m] farthest link-object distance ``mj_geomDistance`` looks for (farther reads as this)."""
 
-def distal_clearance(scene: Any, q: ArrayLike) -> dict[str, float]:
+
+def _object_geoms(scene: Scene) -> list[int]:
+    """Ids of the object's collision geoms but its support feet."""
+    m = scene.model
+    return [m.geom(g).id for g in scene.replica.geoms if "foot" not in g]
+
+
+def distal_clearance(scene: Scene, q: ArrayLike) -> dict[str, float]:
     """Smallest distance [m] from each non-fingertip hand link to the object's geoms at posture ``q``.
 
     Uses ``mujoco.mj_geomDistance`` (up to 5 cm; farther links report 0.05).
     """
-    import mujoco
-
     scene.set_q(q)
     m, d = scene.model, scene.data
-    obj = [m.geom(g).id for g in scene.replica.geoms if "foot" not in g]
+    obj = _object_geoms(scene)
     tips = {m.body(t).id for t in scene.hand.fingertips}
     out: dict[str, float] = {}
     fromto = np.zeros(6)
@@ -45,12 +56,123 @@ def distal_clearance(scene: Any, q: ArrayLike) -> dict[str, float]:
         geoms = np.flatnonzero((m.geom_bodyid == bid) & (m.geom_contype != 0))
         if len(geoms) == 0:
             continue
-        out[name] = min(float(mujoco.mj_geomDistance(m, d, int(g), int(o), 0.05, fromto)) for g in geoms for o in obj)
+        out[name] = min(
+            float(mujoco.mj_geomDistance(m, d, int(g), int(o), _MAX_DISTANCE, fromto)) for g in geoms for o in obj
+        )
     return out
 
 
+@dataclass(frozen=True)
+class _ClearanceTerms:
+    """Scales of the residual terms of :func:`clearance_posture` (see its parameters)."""
+
+    clearance: float
+    position_tol: float
+    clearance_tol: float
+    rest_weight: float
+    pointing_weight: float
+
+
+class _FingerKinematics:
+    """The scene's MuJoCo kinematics seen from the hand's joints: tip positions, link-object distances."""
+
+    def __init__(self, scene: Scene) -> None:
+        m = scene.model
+        self.model, self.data, self.hand = m, scene.data, scene.hand
+        self.obj = _object_geoms(scene)
+        self.qadr = np.array([m.joint(j).qposadr[0] for j in scene.hand.joint_names], dtype=np.intp)
+        self.tip_body = [m.body(t).id for t in scene.hand.fingertips]
+        self._fromto = np.zeros(6)
+
+    def set_posture(self, q: NDArray[np.float64]) -> None:
+        """Hand joint angles (n,) [rad] into ``qpos``, then ``mj_kinematics``."""
+        self.data.qpos[self.qadr] = q
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def tip(self, finger: int) -> NDArray[np.float64]:
+        """Tip-sphere centre (3,) [m] of ``finger`` at the last :meth:`set_posture`."""
+        return self.data.xpos[self.tip_body[finger]]
+
+    def distal_axis(self, finger: int) -> NDArray[np.float64]:
+        """Vector (3,) [m] from the tip body's parent (the distal link) to the tip centre."""
+        tip = self.tip_body[finger]
+        return self.data.xpos[tip] - self.data.xpos[self.model.body_parentid[tip]]
+
+    def distances(self, geoms: list[int]) -> NDArray[np.float64]:
+        """Distance [m] of each geom of ``geoms`` to the nearest object geom (at most 5 cm)."""
+        m, d, fromto = self.model, self.data, self._fromto
+        return np.array(
+            [min(mujoco.mj_geomDistance(m, d, g, o, _MAX_DISTANCE, fromto) for o in self.obj) for g in geoms]
+        )
+
+    def finger_link_geoms(self) -> list[list[int]]:
+        """Per finger, the collision geoms of the non-tip bodies its joints move."""
+        m, hand = self.model, self.hand
+        dof_body = {int(m.jnt_bodyid[m.joint(j).id]): k for k, j in enumerate(hand.joint_names)}
+        finger_geoms: list[list[int]] = []
+        for j, cols in enumerate(hand.finger_joints):
+            cols_set = {int(c) for c in cols}
+            geoms = []
+            for g in range(m.ngeom):
+                b = int(m.geom_bodyid[g])
+                if m.geom_contype[g] == 0 or b == self.tip_body[j]:
+                    continue
+                bb, moved = b, False  # walk up: is the body moved by one of the finger's joints?
+                while bb > 0:
+                    if dof_body.get(bb) in cols_set:
+                        moved = True
+                        break
+                    bb = int(m.body_parentid[bb])
+                if moved:
+                    geoms.append(g)
+            finger_geoms.append(geoms)
+        return finger_geoms
+
+
+def _solve_finger(
+    kin: _FingerKinematics,
+    terms: _ClearanceTerms,
+    q: NDArray[np.float64],
+    q_start: NDArray[np.float64],
+    finger: int,
+    centre: NDArray[np.float64],
+    geoms: list[int],
+    normal: NDArray[np.float64] | None,
+    back: NDArray[np.float64] | None,
+) -> NDArray[np.float64]:
+    """Joint angles of ``finger`` (its columns of q) minimising the residual of :func:`clearance_posture`.
+
+    ``centre`` (3,) [m] is the finger's tip target, ``normal`` (3,) its unit inward normal, ``back`` (3,)
+    [m] its pre-grasp tip position (None: no pre-grasp clearance terms).
+    """
+    hand = kin.hand
+    cols = np.asarray(hand.finger_joints[finger], dtype=np.intp)
+
+    def residual(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        qq = q.copy()
+        qq[cols] = x
+        kin.set_posture(qq)
+        res_p = (kin.tip(finger) - centre) / terms.position_tol
+        res_d = np.maximum(0.0, terms.clearance - kin.distances(geoms)) / terms.clearance_tol
+        parts = [res_p, res_d, terms.rest_weight * (x - q_start[cols])]
+        if terms.pointing_weight > 0 and normal is not None:
+            axis = kin.distal_axis(finger)
+            parts.append(terms.pointing_weight * (axis / np.linalg.norm(axis) - normal))
+        if back is not None:
+            kin.set_posture(_finger_ik(hand, qq, finger, cols, back))
+            parts.append(np.maximum(0.0, terms.clearance - kin.distances(geoms)) / terms.clearance_tol)
+        return np.concatenate(parts)
+
+    lo, hi = hand.lower[cols], hand.upper[cols]
+    x0 = np.clip(q[cols], lo + 1e-9, hi - 1e-9)
+    sol = least_squares(
+        residual, x0, bounds=(lo, hi), method="trf", xtol=1e-10, ftol=1e-12, diff_step=1e-6, max_nfev=200
+    )
+    return np.asarray(sol.x, dtype=np.float64)
+
+
 def clearance_posture(
-    scene: Any,
+    scene: Scene,
     q: ArrayLike,
     centres: ArrayLike,
     active: ArrayLike,
@@ -63,10 +185,10 @@ def clearance_posture(
     normals: ArrayLike | None = None,
     pointing_weight: float = 0.0,
 ) -> tuple[NDArray[np.float64], float, float]:
-    r"""Refine posture ``q`` (n,): active tips on ``centres`` (M, 3) [m], the other links of their
-    fingers at least ``clearance`` [m] from the object.
+    r"""Refine posture ``q`` (n,) so active tips sit on ``centres`` and the other finger links keep clear.
 
-    Per active finger, bounded least squares over its joints of
+    The active tips go on ``centres`` (M, 3) [m], the other links of their fingers at least
+    ``clearance`` [m] from the object. Per active finger, bounded least squares over its joints of
 
     .. math:: \left[\, (x_{tip}(q) - c) / \epsilon_p ;\; \max(0, d_{safe} - d_g(q)) / \epsilon_d ;\;
               w (q - q_0) \,\right]
@@ -91,91 +213,33 @@ def clearance_posture(
     min_clearance : float
         Smallest link-object distance [m] over the active fingers' non-tip links.
     """
-    import mujoco
-
-    m, d = scene.model, scene.data
-    hand = scene.hand
     q = np.array(q, dtype=np.float64)
     q_start = q.copy()
     centres = np.asarray(centres, dtype=np.float64)
-    obj = [m.geom(g).id for g in scene.replica.geoms if "foot" not in g]
-    qadr = np.array([m.joint(j).qposadr[0] for j in hand.joint_names], dtype=np.intp)
-    tip_body = [m.body(t).id for t in hand.fingertips]
-    fromto = np.zeros(6)
-    # non-tip collision geoms of each finger: bodies moved by the finger's joints
-    dof_body = {int(m.jnt_bodyid[m.joint(j).id]): k for k, j in enumerate(hand.joint_names)}
-    finger_geoms: list[list[int]] = []
-    for j, cols in enumerate(hand.finger_joints):
-        cols_set = {int(c) for c in cols}
-        geoms = []
-        for g in range(m.ngeom):
-            b = int(m.geom_bodyid[g])
-            if m.geom_contype[g] == 0 or b == tip_body[j]:
-                continue
-            bb, moved = b, False  # walk up: is the body moved by one of the finger's joints?
-            while bb > 0:
-                if dof_body.get(bb) in cols_set:
-                    moved = True
-                    break
-                bb = int(m.body_parentid[bb])
-            if moved:
-                geoms.append(g)
-        finger_geoms.append(geoms)
-
-    def distances(geoms: list[int]) -> NDArray[np.float64]:
-        return np.array([min(mujoco.mj_geomDistance(m, d, g, o, 0.05, fromto) for o in obj) for g in geoms])
-
+    kin = _FingerKinematics(scene)
+    terms = _ClearanceTerms(clearance, position_tol, clearance_tol, rest_weight, pointing_weight)
+    finger_geoms = kin.finger_link_geoms()
     err, dmin = 0.0, np.inf
     nrm = None if normals is None else np.asarray(normals, dtype=np.float64)
     if nrm is not None:
         nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
     for j_active in np.flatnonzero(np.asarray(active, dtype=bool)):
         j = int(j_active)
-        cols = np.asarray(hand.finger_joints[j], dtype=np.intp)
         geoms = finger_geoms[j]
-
         back = None if nrm is None or pregrasp_offset <= 0 else centres[j] - pregrasp_offset * nrm[j]
-
-        def residual(
-            x: NDArray[np.float64],
-            j: int = j,
-            cols: NDArray[np.intp] = cols,
-            geoms: list[int] = geoms,
-            back: NDArray[np.float64] | None = back,
-        ) -> NDArray[np.float64]:
-            qq = q.copy()
-            qq[cols] = x
-            d.qpos[qadr] = qq
-            mujoco.mj_kinematics(m, d)
-            res_p = (d.xpos[tip_body[j]] - centres[j]) / position_tol
-            res_d = np.maximum(0.0, clearance - distances(geoms)) / clearance_tol
-            parts = [res_p, res_d, rest_weight * (x - q_start[cols])]
-            if pointing_weight > 0 and nrm is not None:
-                axis = d.xpos[tip_body[j]] - d.xpos[m.body_parentid[tip_body[j]]]
-                parts.append(pointing_weight * (axis / np.linalg.norm(axis) - nrm[j]))
-            if back is not None:
-                d.qpos[qadr] = _finger_ik(hand, qq, j, cols, back)
-                mujoco.mj_kinematics(m, d)
-                parts.append(np.maximum(0.0, clearance - distances(geoms)) / clearance_tol)
-            return np.concatenate(parts)
-
-        lo, hi = hand.lower[cols], hand.upper[cols]
-        x0 = np.clip(q[cols], lo + 1e-9, hi - 1e-9)
-        sol = least_squares(
-            residual, x0, bounds=(lo, hi), method="trf", xtol=1e-10, ftol=1e-12, diff_step=1e-6, max_nfev=200
-        )
-        q[cols] = sol.x
-        d.qpos[qadr] = q
-        mujoco.mj_kinematics(m, d)
-        err = max(err, float(np.max(np.abs(d.xpos[tip_body[j]] - centres[j]))))
+        normal = None if nrm is None else nrm[j]
+        cols = np.asarray(scene.hand.finger_joints[j], dtype=np.intp)
+        q[cols] = _solve_finger(kin, terms, q, q_start, j, centres[j], geoms, normal, back)
+        kin.set_posture(q)
+        err = max(err, float(np.max(np.abs(kin.tip(j) - centres[j]))))
         if geoms:
-            dmin = min(dmin, float(distances(geoms).min()))
+            dmin = min(dmin, float(kin.distances(geoms).min()))
     scene.set_q(q)
     return q, err, dmin
 
 
 def _finger_ik(
-    hand: Any,
+    hand: HandModel,
     q: NDArray[np.float64],
     finger: int,
     cols: NDArray[np.intp],

@@ -28,9 +28,9 @@ def gl_context(width: int, height: int) -> Any:
         if backend == "egl":
             from mujoco.egl import GLContext
         elif backend == "osmesa":
-            from mujoco.osmesa import GLContext  # type: ignore[no-redef]
+            from mujoco.osmesa import GLContext
         elif backend == "glfw":
-            from mujoco.glfw import GLContext  # type: ignore[no-redef]
+            from mujoco.glfw import GLContext
         else:
             raise SceneError(f"MUJOCO_GL={backend!r} is not a rendering backend; use 'egl', 'osmesa' or 'glfw'")
         ctx = GLContext(width, height)

@@ -196,6 +196,7 @@ class Scene:
     # ----------------------------------------------------------- state
     @property
     def n_joints(self) -> int:
+        """Number of hand joints n."""
         return self.hand.n_joints
 
     @property
@@ -205,6 +206,7 @@ class Scene:
 
     @property
     def timestep(self) -> float:
+        """Simulation step [s]."""
         return float(self.model.opt.timestep)
 
     @property
@@ -358,8 +360,9 @@ class Scene:
         return out
 
     def unwanted_contacts(self) -> list[tuple[str, str]]:
-        """Contacts other than fingertip–object and object–floor: hand–object with a non-tip geom,
-        hand–hand, hand–floor. Empty for a clean fingertip grasp.
+        """Contacts other than fingertip–object and object–floor, as (body1, body2) names.
+
+        Those are hand–object with a non-tip geom, hand–hand, hand–floor: empty for a clean fingertip grasp.
         """
         m, d = self.model, self.data
         bad = []
