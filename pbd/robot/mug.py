@@ -29,7 +29,7 @@ postures never reach the pads, and `Scene.unwanted_contacts` would not see such 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Unpack
 
 import mujoco
 import numpy as np
@@ -41,9 +41,9 @@ from pbd.objects.mug import MUG, CfiFrame, MugGeometry, cfi_frame, handle_angle,
 from pbd.robot.replica import (
     OBJECT_BODY,
     ObjectReplica,
+    ReplicaKeywords,
+    ReplicaOptions,
     add_object_body,
-    check_fixture,
-    contact_geom_kwargs,
     quat_z_to,
 )
 from pbd.sensing import SensorLayout
@@ -193,16 +193,12 @@ def add_mug(
     *,
     pos: ArrayLike,
     quat: ArrayLike,
-    fixture: str = "free",
-    hinge_damping: float = 0.005,
     handle: float | None = 0.0,
     support: bool = True,
     floor_z: float | None = None,
-    friction: tuple[float, float, float] = (0.8, 0.005, 0.0001),
-    solref: tuple[float, float] = (0.02, 1.0),
-    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0),
     support_solref: tuple[float, float] = SUPPORT_SOLREF,
     support_friction: float = SUPPORT_FRICTION,
+    **options: Unpack[ReplicaKeywords],
 ) -> ObjectReplica:
     """Add the mug (body ``object``) and its support to ``spec``; return the ObjectReplica (no pads).
 
@@ -211,25 +207,25 @@ def add_mug(
     mug : MugGeometry
     pos, quat : (3,) [m], (4,) wxyz
         Pose of the mug frame in the world (the robot config's object pose).
-    fixture : {"free", "hinge", "fixed"}
-        Free body on its support (default), hinge about the mug axis, or welded.
     handle : float or None
         Handle direction [rad] in the mug's xy-plane (:func:`handle_angle`); None: no handle.
     support : bool
         Add the support pads (only for a free mug; a hinged or welded mug needs none).
     floor_z : float, optional
         [m] height of the floor: the support's posts (visual only) are drawn down to it.
-    friction, solref, solimp :
-        Contact parameters of the mug's wall and handle (those of the scene's fingertips).
     support_solref, support_friction :
         Contact time constant / damping ratio and sliding friction of the feet on the support pads.
+    **options : ReplicaKeywords
+        :class:`~pbd.robot.replica.ReplicaOptions`: ``fixture`` free body on its support (default),
+        hinge about the mug axis, or welded; ``hinge_damping``; ``friction``, ``solref``, ``solimp``,
+        the contact parameters of the mug's wall and handle (those of the scene's fingertips).
 
     Returns
     -------
     pbd.robot.replica.ObjectReplica
         ``pad_sites`` and ``pad_sensors`` are empty (the glove is on the hand).
     """
-    check_fixture(fixture)
+    opts = ReplicaOptions(**options)
     pos = np.asarray(pos, dtype=np.float64)
     quat = np.asarray(quat, dtype=np.float64)
     rot = _rotation(quat)
@@ -239,10 +235,9 @@ def add_mug(
         quat=quat,
         mass=mug.mass,
         inertia=cylinder_inertia(mug.mass, mug.radius, mug.height),
-        fixture=fixture,
-        hinge_damping=hinge_damping,
+        options=opts,
     )
-    contact = dict(contact_geom_kwargs(friction, solref, solimp), density=0.0)
+    contact = dict(opts.contact(), density=0.0)
     body.add_geom(
         name="object_mug",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
@@ -253,8 +248,8 @@ def add_mug(
     geoms = ["object_mug"]
     if handle is not None:
         geoms += _add_handle(body, mug, handle, contact)
-    feet = support_feet(mug, rot) if (support and fixture == "free") else []
+    feet = support_feet(mug, rot) if (support and opts.fixture == "free") else []
     if feet:
-        rest = dict(contact, solref=list(support_solref), friction=[support_friction, *friction[1:]])
+        rest = dict(contact, solref=list(support_solref), friction=[support_friction, *opts.friction[1:]])
         geoms += _add_support(spec, body, feet, (pos, rot), rest, floor_z)
     return ObjectReplica(body=OBJECT_BODY, joint=joint, geoms=tuple(geoms), pad_sites=(), pad_sensors=())

@@ -22,7 +22,7 @@ solid uniform prism of the device's mass (geoms carry none).
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Unpack
 
 import mujoco
 import numpy as np
@@ -36,11 +36,11 @@ from pbd.robot.replica import (
     OBJECT_BODY,
     PAD_SITE_HALF_HEIGHT,
     ObjectReplica,
+    ReplicaKeywords,
+    ReplicaOptions,
     add_object_body,
     add_pads,
     add_visual_geom,
-    check_fixture,
-    contact_geom_kwargs,
 )
 from pbd.sensing import SensorLayout
 
@@ -144,34 +144,25 @@ def add_prism_replica(
     *,
     pos: NDArray[np.float64],
     quat: NDArray[np.float64],
-    fixture: str = "free",
-    hinge_damping: float = 0.005,
-    friction: tuple[float, float, float] = (0.8, 0.005, 0.0001),
-    solref: tuple[float, float] = (0.02, 1.0),
-    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0),
+    **options: Unpack[ReplicaKeywords],
 ) -> ObjectReplica:
     """Add the instrumented prism of ``layout`` to ``spec`` at pose (pos [m], quat wxyz).
 
     Parameters
     ----------
-    fixture : {"free", "hinge", "fixed"}
-        Free body (held against gravity), hinge about the prism axis through its centre (with
-        ``hinge_damping`` [N m s/rad]) or welded to the world.
+    **options : ReplicaKeywords
+        :class:`~pbd.robot.replica.ReplicaOptions`: ``fixture`` free body (held against gravity),
+        hinge about the prism axis through its centre (with ``hinge_damping`` [N m s/rad]) or welded
+        to the world; the contact parameters ``friction``, ``solref``, ``solimp``.
     """
     _check_hexagonal_prism(layout)
-    check_fixture(fixture)
+    opts = ReplicaOptions(**options)
     dims = _hexagonal_prism_dims(layout)
     mass, radius, height = dims["mass"], dims["radius"], dims["height"]
     body, joint = add_object_body(
-        spec,
-        pos=pos,
-        quat=quat,
-        mass=mass,
-        inertia=prism_inertia(mass, radius, height),
-        fixture=fixture,
-        hinge_damping=hinge_damping,
+        spec, pos=pos, quat=quat, mass=mass, inertia=prism_inertia(mass, radius, height), options=opts
     )
-    geoms = _add_hexagon_geoms(body, dims, contact_geom_kwargs(friction, solref, solimp))
+    geoms = _add_hexagon_geoms(body, dims, opts.contact())
     spec.add_mesh(name="object_prism_mesh", uservert=_prism_mesh_vertices(radius, height))
     add_visual_geom(body, "object_prism_mesh")
     sites, sensors = add_pads(spec, body, layout, dims["pad_r"])
@@ -259,11 +250,7 @@ def add_object_replica(
     pos: NDArray[np.float64],
     quat: NDArray[np.float64],
     shape: ObjectShape | None = None,
-    fixture: str = "free",
-    hinge_damping: float = 0.005,
-    friction: tuple[float, float, float] = (0.8, 0.005, 0.0001),
-    solref: tuple[float, float] = (0.02, 1.0),
-    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0),
+    **options: Unpack[ReplicaKeywords],
 ) -> ObjectReplica:
     """Add the replica of the object of ``layout`` (body frame = layout frame) at pose (pos [m], quat wxyz).
 
@@ -272,37 +259,28 @@ def add_object_replica(
     shape : pbd.objects.ObjectShape, optional
         The object (default :func:`pbd.objects.object_of_layout`); Matsuo's device
         (``object.kind = "hexagonal_prism"``) without a ``shape`` goes to :func:`add_prism_replica`.
-    fixture : {"free", "hinge", "fixed"}
-        Free body, hinge about the object's axis through its centre, or welded to the world.
+    **options : ReplicaKeywords
+        :class:`~pbd.robot.replica.ReplicaOptions`: ``fixture`` free body, hinge about the object's
+        axis through its centre, or welded to the world; ``hinge_damping``, ``friction``, ``solref``,
+        ``solimp``.
     """
     if shape is None and (layout.object or {}).get("kind") == "hexagonal_prism":
-        return add_prism_replica(
-            spec,
-            layout,
-            pos=pos,
-            quat=quat,
-            fixture=fixture,
-            hinge_damping=hinge_damping,
-            friction=friction,
-            solref=solref,
-            solimp=solimp,
-        )
-    check_fixture(fixture)
+        return add_prism_replica(spec, layout, pos=pos, quat=quat, **options)
+    opts = ReplicaOptions(**options)
     if shape is None:
         shape = replica_shape(layout)
     body, joint = add_object_body(
         spec,
         pos=pos,
         quat=quat,
-        fixture=fixture,
-        hinge_damping=hinge_damping,
+        options=opts,
         mass=shape.mass_kg,
         inertia=shape.inertia,
         com=shape.com,
         hinge_axis=shape.axis,
         hinge_pos=shape.centre,
     )
-    geoms = _collision_geoms(spec, body, shape, contact_geom_kwargs(friction, solref, solimp))
+    geoms = _collision_geoms(spec, body, shape, opts.contact())
     _add_shape_visual(spec, body, shape)
     sites, sensors = add_pads(spec, body, layout, pad_radius(layout))
     return ObjectReplica(OBJECT_BODY, joint, tuple(geoms), tuple(sites), tuple(sensors))

@@ -2,10 +2,11 @@
 
 Each builder of :mod:`pbd.robot.objects` (:func:`~pbd.robot.objects.add_prism_replica`,
 :func:`~pbd.robot.objects.add_object_replica`) and :mod:`pbd.robot.mug`
-(:func:`~pbd.robot.mug.add_mug`) takes the same keywords (``pos``, ``quat``, ``fixture``,
-``hinge_damping``, ``friction``, ``solref``, ``solimp``) and runs the same steps, built here:
+(:func:`~pbd.robot.mug.add_mug`) takes the pose (``pos``, ``quat``) and the keywords of
+:class:`ReplicaOptions` (``fixture``, ``hinge_damping``, ``friction``, ``solref``, ``solimp``: typed
+as :class:`ReplicaKeywords`, one default each, the dataclass field's), and runs the same steps, built here:
 
-1. :func:`check_fixture`: the fixture is one of :data:`FIXTURES`;
+1. :class:`ReplicaOptions`: the options, the fixture one of :data:`FIXTURES` (:func:`check_fixture`);
 2. :func:`add_object_body`: body ``object`` at its pose with explicit mass properties and the
    fixture's joint (free joint ``object_free``, hinge ``object_hinge`` with viscous damping, or none);
 3. collision geoms with :func:`contact_geom_kwargs` (the scene's fingertip contact parameters),
@@ -18,13 +19,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar, TypedDict
 
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pbd.errors import SceneError, unknown_choice
+from pbd.params import Params
 from pbd.sensing import SensorLayout
 
 __all__ = [
@@ -33,6 +35,8 @@ __all__ = [
     "OBJECT_BODY",
     "PAD_SITE_HALF_HEIGHT",
     "ObjectReplica",
+    "ReplicaKeywords",
+    "ReplicaOptions",
     "add_object_body",
     "add_pads",
     "add_visual_geom",
@@ -84,6 +88,50 @@ def check_fixture(fixture: str) -> str:
     return fixture
 
 
+class ReplicaKeywords(TypedDict, total=False):
+    """The keywords of :class:`ReplicaOptions` as a replica builder takes them (``**options``)."""
+
+    fixture: str
+    hinge_damping: float
+    friction: tuple[float, float, float]
+    solref: tuple[float, float]
+    solimp: tuple[float, float, float, float, float]
+
+
+@dataclass(frozen=True)
+class ReplicaOptions(Params):
+    """How a replica is held and how its collision geoms touch (the keywords of every builder).
+
+    Attributes
+    ----------
+    fixture : {"free", "hinge", "fixed"}
+        Free body, hinge about the object's axis through its centre, or welded to the world.
+    hinge_damping : float
+        Viscous damping of the hinge fixture [N m s/rad].
+    friction : (3,)
+        Sliding, torsional, rolling friction of the object's geoms (the scene's fingertips').
+    solref : (2,)
+        Contact time constant [s] and damping ratio.
+    solimp : (5,)
+        MuJoCo's contact impedance parameters.
+    """
+
+    what: ClassVar[str] = "replica option"
+
+    fixture: str = "free"
+    hinge_damping: float = 0.005
+    friction: tuple[float, float, float] = (0.8, 0.005, 0.0001)
+    solref: tuple[float, float] = (0.02, 1.0)
+    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+
+    def __post_init__(self) -> None:
+        check_fixture(self.fixture)
+
+    def contact(self) -> dict[str, Any]:
+        """``add_geom`` keywords of a colliding geom of the replica (:func:`contact_geom_kwargs`)."""
+        return contact_geom_kwargs(self.friction, self.solref, self.solimp)
+
+
 def contact_geom_kwargs(friction: Sequence[float], solref: Sequence[float], solimp: Sequence[float]) -> dict[str, Any]:
     """``add_geom`` keywords of a colliding replica geom: the contact parameters, condim 4 (torsional friction)."""
     return {"friction": list(friction), "solref": list(solref), "solimp": list(solimp), "condim": 4}
@@ -97,8 +145,7 @@ def add_object_body(
     mass: float,
     inertia: ArrayLike,
     com: ArrayLike | None = None,
-    fixture: str,
-    hinge_damping: float,
+    options: ReplicaOptions,
     hinge_axis: ArrayLike = (0.0, 0.0, 1.0),
     hinge_pos: ArrayLike | None = None,
 ) -> tuple[mujoco.MjsBody, str | None]:
@@ -112,9 +159,10 @@ def add_object_body(
         Principal moments about the centre of mass along the body axes, or the full tensor there.
     com : (3,) [m], optional
         Centre of mass in the body frame (default the origin).
-    fixture : {"free", "hinge", "fixed"}
-        Free joint ``object_free``; hinge ``object_hinge`` about ``hinge_axis`` through ``hinge_pos``
-        (body frame, default its origin) with ``hinge_damping`` [N m s/rad]; or welded (no joint).
+    options : ReplicaOptions
+        Its ``fixture``: free joint ``object_free``; hinge ``object_hinge`` about ``hinge_axis`` through
+        ``hinge_pos`` (body frame, default its origin) with ``options.hinge_damping`` [N m s/rad]; or
+        welded (no joint).
 
     Returns
     -------
@@ -133,7 +181,7 @@ def add_object_body(
         body.ipos = [0.0, 0.0, 0.0] if com is None else list(np.asarray(com))
         body.iquat = [1.0, 0.0, 0.0, 0.0]
     body.explicitinertial = True
-    return body, _add_fixture_joint(body, fixture, hinge_damping, hinge_axis, hinge_pos)
+    return body, _add_fixture_joint(body, options.fixture, options.hinge_damping, hinge_axis, hinge_pos)
 
 
 def _add_fixture_joint(

@@ -27,7 +27,7 @@ from pbd.robot.fingertip_contacts import FingertipContacts, read_fingertip_conta
 from pbd.robot.hand_model import HandModel, load_hand
 from pbd.robot.mug import add_mug
 from pbd.robot.objects import add_object_replica, replica_shape
-from pbd.robot.replica import ObjectReplica, check_fixture
+from pbd.robot.replica import ObjectReplica, ReplicaKeywords, check_fixture
 from pbd.robot.urdf import WORLD_LINK
 from pbd.sensing import SensorLayout, matsuo_prism
 
@@ -442,13 +442,22 @@ def _add_world(spec: mujoco.MjSpec, hand: HandModel, floor: bool, target: NDArra
     spec.visual.global_.offheight = 960
 
 
+def _replica_options(settings: ContactSettings, fixture: str, hinge_damping: float) -> ReplicaKeywords:
+    """The replica builders' keywords of a scene: its fixture, and the fingertips' contact parameters."""
+    return ReplicaKeywords(
+        fixture=fixture,
+        hinge_damping=hinge_damping,
+        friction=settings.friction,
+        solref=settings.solref,
+        solimp=settings.solimp,
+    )
+
+
 def _add_glove_mug(
     spec: mujoco.MjSpec,
     hand: HandModel,
     layout: SensorLayout,
-    fixture: str,
-    hinge_damping: float,
-    settings: ContactSettings,
+    options: ReplicaKeywords,
     floor: bool,
     pose: tuple[NDArray[np.float64], NDArray[np.float64]],
 ) -> ObjectReplica:
@@ -463,13 +472,9 @@ def _add_glove_mug(
         MugGeometry.from_object(layout.object),
         pos=pos,
         quat=quat,
-        fixture=fixture,
-        hinge_damping=hinge_damping,
         handle=handle_angle(rot, pos, avoid),
         floor_z=cfg.floor_z if floor else None,
-        friction=settings.friction,
-        solref=settings.solref,
-        solimp=settings.solimp,
+        **options,
     )
 
 
@@ -585,21 +590,11 @@ def build_scene(
         pose = default_object_pose(hand, None if hand_mounted else shape)
     else:
         pose = _palm_to_world(hand, object_pose)
+    options = _replica_options(settings, fixture, hinge_damping)
     if hand_mounted:  # sensors on the hand (virtual glove): the object is the held mug
-        replica = _add_glove_mug(spec, hand, layout, fixture, hinge_damping, settings, floor, pose)
+        replica = _add_glove_mug(spec, hand, layout, options, floor, pose)
     else:
-        replica = add_object_replica(
-            spec,
-            layout,
-            pos=pose[0],
-            quat=pose[1],
-            shape=shape,
-            fixture=fixture,
-            hinge_damping=hinge_damping,
-            friction=settings.friction,
-            solref=settings.solref,
-            solimp=settings.solimp,
-        )
+        replica = add_object_replica(spec, layout, pos=pose[0], quat=pose[1], shape=shape, **options)
     centre = shape.centre if shape is not None else np.zeros(3)
     _add_world(spec, hand, floor, pose[0] + _quat_mat(pose[1]) @ centre)
     try:
