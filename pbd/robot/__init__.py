@@ -23,8 +23,10 @@ from pbd.robot.grasp_posture import (
     solve_fingertip_ik,
 )
 from pbd.robot.hand_model import HandModel, load_hand
+from pbd.robot.input_error import HandInputError
 from pbd.robot.mug import MUG, MugGeometry, add_mug, is_glove_layout
 from pbd.robot.objects import FIXTURES, ObjectReplica, add_prism_replica, prism_inertia
+from pbd.robot.replica import ReplicaOptions
 from pbd.robot.scene import CONTACT_SETTINGS, ContactSettings, FingertipContacts, Scene, build_scene, rpy_to_quat
 
 __all__ = [
@@ -36,9 +38,11 @@ __all__ = [
     "ContactSpec",
     "FingertipContacts",
     "GraspCheck",
+    "HandInputError",
     "HandModel",
     "MugGeometry",
     "ObjectReplica",
+    "ReplicaOptions",
     "RobotConfig",
     "Scene",
     "add_mug",

@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pbd import _fields
-from pbd.errors import ConfigError, RobotModelError, shorten
+from pbd.errors import ConfigError, RobotModelError, shorten, unknown_choice
 from pbd.resources import ROBOTS_ENV
 from pbd.resources import robots_dir as _robots_dir
 from pbd.sensing.glove import FARIA_REGIONS
@@ -263,19 +263,23 @@ def _read_toml(path: Path) -> dict[str, Any]:
         raise RobotModelError(f"robot config {path}: cannot be read ({exc.strerror})") from None
 
 
+def _one_or_all(names: list[str]) -> str | list[str]:
+    """The one unknown name, or all of them (how :func:`pbd.errors.unknown_choice` shows either)."""
+    return names[0] if len(names) == 1 else names
+
+
 def _check_layout(raw: dict[str, Any], where: str) -> None:
     """Only known top-level keys and tables, each table with only its known keys; name and description text."""
     unknown_keys = sorted(set(raw) - _TOP_KEYS)
     if unknown_keys:
-        raise ConfigError(f"{where}: unknown key(s) {shorten(unknown_keys)}; valid keys are {sorted(_TOP_KEYS)}")
+        raise ConfigError(unknown_choice("key", _one_or_all(unknown_keys), sorted(_TOP_KEYS), where=where))
     for table in ("joints", "postures", "regions", "scene", "grasp"):
         if table in raw and not isinstance(raw[table], dict):
             raise ConfigError(f"{where}: [{table}] must be a table, got {shorten(raw[table])}")
         extra = sorted(set(raw.get(table, {})) - _TABLE_KEYS.get(table, set(raw.get(table, {}))))
         if extra:
-            raise ConfigError(
-                f"{where} [{table}]: unknown key(s) {shorten(extra)}; valid keys are {sorted(_TABLE_KEYS[table])}"
-            )
+            valid = sorted(_TABLE_KEYS[table])
+            raise ConfigError(unknown_choice("key", _one_or_all(extra), valid, where=f"{where} [{table}]"))
     if "name" in raw:
         _fields.text(raw["name"], where, "key 'name'", error=ConfigError, max_len=_fields.NAME_LENGTH)
     if "description" in raw:

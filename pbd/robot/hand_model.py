@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pbd.errors import ConfigError, RobotModelError
 from pbd.robot.config import RobotConfig, load_robot_config
+from pbd.robot.input_error import HandInputError
 from pbd.robot.urdf import PreparedUrdf, prepare_urdf
 from pbd.sensing.regions import expand_region_map
 
@@ -162,7 +163,7 @@ class HandModel:
     def _q(self, q: ArrayLike) -> NDArray[np.float64]:
         arr = np.asarray(q, dtype=np.float64)
         if arr.shape != (self.n_joints,):
-            raise ValueError(f"q must have shape ({self.n_joints},) in joint_names order, got {arr.shape}")
+            raise HandInputError(f"q must have shape ({self.n_joints},) in joint_names order, got {arr.shape}")
         return arr
 
     @cached_property
@@ -219,7 +220,7 @@ class HandModel:
             return out
         pts = np.asarray(points, dtype=np.float64)
         if pts.shape != (self.n_fingers, 3):
-            raise ValueError(f"points must have shape ({self.n_fingers}, 3), got {pts.shape}")
+            raise HandInputError(f"points must have shape ({self.n_fingers}, 3), got {pts.shape}")
         return out - _skew(pts - centres) @ jw
 
     def fingertip_kinematics(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
