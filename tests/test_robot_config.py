@@ -78,3 +78,10 @@ def test_binary_file_or_folder_as_config(tmp_path) -> None:
     folder.mkdir()
     with pytest.raises(RobotModelError, match="is a directory"):
         load_robot_config(folder)
+
+
+def test_unknown_keys_list_the_valid_ones(tmp_path) -> None:
+    with pytest.raises(ConfigError, match=r"variant\.toml: unknown key 'tipradius'; valid: description, fingers, "):
+        parse_robot_config(_variant(tmp_path, "tip_radius", "tipradius"))
+    with pytest.raises(ConfigError, match=r"\[joints\]: unknown key 'dampnig'; valid: armature, damping, frictionloss"):
+        parse_robot_config(_variant(tmp_path, "damping", "dampnig"))

@@ -162,3 +162,13 @@ def test_every_glove_region_mapped(name: str) -> None:
     except ImportError:  # pragma: no cover - glove written by another area
         return
     assert set(tekscan_grip_glove().region_names) == set(FARIA_REGIONS)
+
+
+def test_wrong_joint_vector_is_a_pbd_error_and_a_value_error() -> None:
+    from pbd.errors import PbdError
+    from pbd.robot import HandInputError
+
+    hand = load_hand("trifinger")
+    with pytest.raises(HandInputError, match=rf"q must have shape \({hand.n_joints},\)") as err:
+        hand.gravity(np.zeros(hand.n_joints + 1))
+    assert isinstance(err.value, PbdError) and isinstance(err.value, ValueError)

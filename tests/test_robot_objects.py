@@ -109,3 +109,80 @@ def test_unknown_object_and_fixture() -> None:
         add_prism_replica(mujoco.MjSpec(), plain, pos=np.zeros(3), quat=np.array([1.0, 0, 0, 0]))
     with pytest.raises(SceneError, match="free"):
         add_prism_replica(mujoco.MjSpec(), LAYOUT, pos=np.zeros(3), quat=np.array([1.0, 0, 0, 0]), fixture="glued")
+
+
+def test_every_replica_builder_takes_the_same_options() -> None:
+    """The prism, any-object and mug builders share ReplicaOptions: one fixture check, one message."""
+    from pbd.robot.mug import MUG, add_mug
+    from pbd.robot.objects import add_object_replica
+    from pbd.robot.replica import FIXTURES, ReplicaOptions
+
+    pose = {"pos": np.zeros(3), "quat": np.array([1.0, 0, 0, 0])}
+    messages = set()
+    for build in (
+        lambda **kw: add_prism_replica(mujoco.MjSpec(), LAYOUT, **pose, **kw),
+        lambda **kw: add_object_replica(mujoco.MjSpec(), LAYOUT, **pose, **kw),
+        lambda **kw: add_mug(mujoco.MjSpec(), MUG, **pose, **kw),
+    ):
+        with pytest.raises(SceneError) as err:
+            build(fixture="glued")
+        messages.add(str(err.value))
+        for fixture in FIXTURES:
+            replica = build(fixture=fixture, hinge_damping=0.02, friction=(0.5, 0.01, 0.0))
+            assert replica.joint == {"free": "object_free", "hinge": "object_hinge", "fixed": None}[fixture]
+    assert messages == {"unknown object fixture 'glued'; valid: ['free', 'hinge', 'fixed']"}
+    assert ReplicaOptions().fixture == "free" and ReplicaOptions().hinge_damping == 0.005
+
+
+def test_replica_options_reach_the_geoms() -> None:
+    spec = mujoco.MjSpec()
+    add_prism_replica(
+        spec,
+        LAYOUT,
+        pos=np.zeros(3),
+        quat=np.array([1.0, 0, 0, 0]),
+        fixture="hinge",
+        hinge_damping=0.03,
+        friction=(0.5, 0.01, 0.0002),
+        solref=(0.01, 0.9),
+    )
+    model = spec.compile()
+    face = model.geom("object_face0")
+    np.testing.assert_allclose(face.friction, [0.5, 0.01, 0.0002])
+    np.testing.assert_allclose(face.solref, [0.01, 0.9])
+    assert face.condim == 4
+    assert model.joint("object_hinge").damping[0] == pytest.approx(0.03)
+
+
+def test_robot_and_objects_modules_form_no_import_cycle() -> None:
+    """No module of pbd.robot or pbd.objects imports, even lazily, one that imports it back."""
+    import ast
+    from pathlib import Path
+
+    import pbd
+
+    root = Path(pbd.__file__).parent
+    edges: dict[str, set[str]] = {}
+    for pkg in ("robot", "objects"):
+        for f in (root / pkg).glob("*.py"):
+            if f.name == "__init__.py":
+                continue
+            name = f"pbd.{pkg}.{f.stem}"
+            edges[name] = set()
+            for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+                if isinstance(node, ast.ImportFrom) and node.module:
+                    edges[name].add(node.module)
+
+    def imported_by(start: str) -> set[str]:
+        """Every module ``start`` imports, directly or through the others."""
+        seen: set[str] = set()
+        todo = [start]
+        while todo:
+            for nxt in edges.get(todo.pop(), set()):
+                if nxt not in seen:
+                    seen.add(nxt)
+                    todo.append(nxt)
+        return seen
+
+    cyclic = sorted(m for m in edges if m in imported_by(m))
+    assert not cyclic, cyclic
