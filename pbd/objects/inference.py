@@ -25,6 +25,7 @@ surface's); the pads that do not are named in a LayoutError.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -133,6 +134,36 @@ def _split_about(
     return side, cap
 
 
+class _SideFrame(NamedTuple):
+    """Pads about an axis: which are on the side, the caps' signs, and the frame at the side pads' centroid."""
+
+    side: NDArray[np.bool_]
+    cap: NDArray[np.intp]
+    origin: NDArray[np.float64]
+    rotation: NDArray[np.float64]
+    local: NDArray[np.float64]
+
+
+def _side_frame(
+    axis: NDArray[np.float64], pos: NDArray[np.float64], nrm: NDArray[np.float64], *, x_along_first_side: bool
+) -> _SideFrame | None:
+    """The pads (N,) split about ``axis`` (:func:`_split_about`) and their positions (N, 3) in its frame.
+
+    The frame's origin is the side pads' centroid, its z ``axis``, its x along the first side pad's
+    normal with ``x_along_first_side`` (else :func:`frame_from_axis`'s choice). None when some pad is
+    neither side nor cap, or fewer than 3 are on the side.
+    """
+    split = _split_about(axis, nrm)
+    if split is None:
+        return None
+    side, cap = split
+    if side.sum() < 3:
+        return None
+    origin = pos[side].mean(axis=0)
+    rot = frame_from_axis(axis, nrm[side][0]) if x_along_first_side else frame_from_axis(axis)
+    return _SideFrame(side, cap, origin, rot, (pos - origin) @ rot)
+
+
 def _cap_heights(local: NDArray[np.float64], cap: NDArray[np.intp]) -> dict[int, float] | None:
     caps: dict[int, float] = {}
     for s in (-1, 1):
@@ -148,15 +179,10 @@ def _prism_about(
     axis: NDArray[np.float64], pos: NDArray[np.float64], nrm: NDArray[np.float64], r_pad: float, name: str
 ) -> tuple[ObjectShape, bool] | None:
     """(prism or box, single_column) about ``axis`` or None; single_column: one centred pad line per face."""
-    split = _split_about(axis, nrm)
-    if split is None:
+    about = _side_frame(axis, pos, nrm, x_along_first_side=True)
+    if about is None:
         return None
-    side, cap = split
-    if side.sum() < 3:
-        return None
-    origin = pos[side].mean(axis=0)
-    rot = frame_from_axis(axis, nrm[side][0])
-    loc = (pos - origin) @ rot
+    side, cap, origin, rot, loc = about
     nl = nrm @ rot
     caps = _cap_heights(loc, cap)
     if caps is None:
@@ -225,15 +251,10 @@ def _prism_about(
 def _cylinder_about(
     axis: NDArray[np.float64], pos: NDArray[np.float64], nrm: NDArray[np.float64], r_pad: float, name: str
 ) -> Cylinder | None:
-    split = _split_about(axis, nrm)
-    if split is None:
+    about = _side_frame(axis, pos, nrm, x_along_first_side=False)
+    if about is None:
         return None
-    side, cap = split
-    if side.sum() < 3:
-        return None
-    origin = pos[side].mean(axis=0)
-    rot = frame_from_axis(axis)
-    loc = (pos - origin) @ rot
+    side, cap, origin, rot, loc = about
     n2 = (nrm @ rot)[side, :2]
     n2 /= np.linalg.norm(n2, axis=1, keepdims=True)
     p2 = loc[side, :2]
