@@ -30,6 +30,10 @@ from pbd.params import Params
 from pbd.sensing import SensorLayout
 
 __all__ = [
+    "DEFAULT_FRICTION",
+    "DEFAULT_HINGE_DAMPING",
+    "DEFAULT_SOLIMP",
+    "DEFAULT_SOLREF",
     "FIXTURES",
     "HIDDEN_GEOM",
     "OBJECT_BODY",
@@ -51,6 +55,14 @@ FIXTURES = ("free", "hinge", "fixed")
 PAD_SITE_HALF_HEIGHT = 0.005
 """Half thickness of a pad's sensing volume across the face [m]: holds the contact point (mid-penetration)
 of a pressing fingertip, ~0.4 mm deep at 5 N for the Allegro tip with the default contact softness."""
+DEFAULT_FRICTION = (0.8, 0.005, 0.0001)
+"""Sliding, torsional, rolling friction of fingertips and object (MuJoCo combines a pair by maximum)."""
+DEFAULT_SOLREF = (0.02, 1.0)
+"""Contact time constant [s] and damping ratio of fingertips and object (MuJoCo's default)."""
+DEFAULT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
+"""Contact impedance of fingertips and object (MuJoCo's default)."""
+DEFAULT_HINGE_DAMPING = 0.005
+"""Viscous damping [N m s/rad] of the hinge fixture of a scene's object."""
 HIDDEN_GEOM: dict[str, Any] = {"rgba": [0.72, 0.6, 0.3, 0.0], "density": 0.0, "group": 3}
 """Style of a collision geom under a visual mesh: invisible, massless, in group 3."""
 _VISUAL_RGBA = [0.78, 0.65, 0.32, 1.0]
@@ -119,10 +131,10 @@ class ReplicaOptions(Params):
     what: ClassVar[str] = "replica option"
 
     fixture: str = "free"
-    hinge_damping: float = 0.005
-    friction: tuple[float, float, float] = (0.8, 0.005, 0.0001)
-    solref: tuple[float, float] = (0.02, 1.0)
-    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    hinge_damping: float = DEFAULT_HINGE_DAMPING
+    friction: tuple[float, float, float] = DEFAULT_FRICTION
+    solref: tuple[float, float] = DEFAULT_SOLREF
+    solimp: tuple[float, float, float, float, float] = DEFAULT_SOLIMP
 
     def __post_init__(self) -> None:
         check_fixture(self.fixture)

@@ -27,7 +27,15 @@ from pbd.robot.fingertip_contacts import FingertipContacts, read_fingertip_conta
 from pbd.robot.hand_model import HandModel, load_hand
 from pbd.robot.mug import add_mug
 from pbd.robot.objects import add_object_replica, replica_shape
-from pbd.robot.replica import ObjectReplica, ReplicaKeywords, check_fixture
+from pbd.robot.replica import (
+    DEFAULT_FRICTION,
+    DEFAULT_HINGE_DAMPING,
+    DEFAULT_SOLIMP,
+    DEFAULT_SOLREF,
+    ObjectReplica,
+    ReplicaKeywords,
+    check_fixture,
+)
 from pbd.robot.urdf import WORLD_LINK
 from pbd.sensing import SensorLayout, matsuo_prism
 
@@ -83,10 +91,10 @@ class ContactSettings:
     tolerance: float = 1e-10
     noslip_iterations: int = 10
     tip_condim: int = 4
-    friction: tuple[float, float, float] = (0.8, 0.005, 0.0001)
+    friction: tuple[float, float, float] = DEFAULT_FRICTION
     hand_friction: tuple[float, float, float] = (0.8, 0.005, 0.0001)
-    solref: tuple[float, float] = (0.02, 1.0)
-    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    solref: tuple[float, float] = DEFAULT_SOLREF
+    solimp: tuple[float, float, float, float, float] = DEFAULT_SOLIMP
 
 
 CONTACT_SETTINGS = ContactSettings()
@@ -532,7 +540,7 @@ def build_scene(
     fixture: str = "free",
     floor: bool = True,
     settings: ContactSettings = CONTACT_SETTINGS,
-    hinge_damping: float = 0.005,
+    hinge_damping: float = DEFAULT_HINGE_DAMPING,
     timestep: float | None = None,
     object_pose: tuple[ArrayLike, ArrayLike] | None = None,
     shape: ObjectShape | None = None,
