@@ -268,7 +268,7 @@ def _one_or_all(names: list[str]) -> str | list[str]:
     return names[0] if len(names) == 1 else names
 
 
-def _check_layout(raw: dict[str, Any], where: str) -> None:
+def _check_tables(raw: dict[str, Any], where: str) -> None:
     """Only known top-level keys and tables, each table with only its known keys; name and description text."""
     unknown_keys = sorted(set(raw) - _TOP_KEYS)
     if unknown_keys:
@@ -386,7 +386,7 @@ def parse_robot_config(path: Path) -> RobotConfig:
     path = Path(path)
     raw = _read_toml(path)
     where = str(path)
-    _check_layout(raw, where)
+    _check_tables(raw, where)
     urdf_path, mesh_dirs = _resolve_urdf(raw["urdf"], path)
     fingers, frames = _fingers(raw, where)
     torque_limit = _torque_limit(raw.get("joints", {}), f"{where} [joints]")

@@ -17,6 +17,10 @@ contact points compare directly with the demonstration.
 Collision geometry: one thin box per side face (exact sphere–box contacts on the faces) and a
 thin hexagon-inscribed cylinder per end cap. Mass properties are set explicitly to those of a
 solid uniform prism of the device's mass (geoms carry none).
+
+Both builders, and the mug's (:func:`pbd.robot.mug.add_mug`), have the one shape of
+:mod:`pbd.robot.replica`: the pose, :class:`~pbd.robot.replica.ReplicaOptions` as keywords, then
+body and fixture, collision geoms, visual mesh, pads.
 """
 
 from __future__ import annotations
