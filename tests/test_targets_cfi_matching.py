@@ -13,7 +13,7 @@ from pbd.errors import InfeasibleTargetError
 from pbd.primitives import Primitive
 from pbd.sensing import matsuo_prism
 from pbd.targets import cfi_from_moments, cfi_relative_error, match_cfi, target_moments
-from pbd.targets.cfi_matching import _Problem
+from pbd.targets.cfi_matching import _Objective as _Problem
 
 MU = 0.8
 MU_INNER = MU * math.cos(math.pi / 8)

@@ -43,21 +43,26 @@ SLSQP (analytic gradients, variables scaled by :math:`\sqrt{\operatorname{tr}S_f
 orthonormalised) runs from several feasible starts: the grasp-force QP solution near equal normal
 forces of the target's scale, and QP projections of random force patterns with random tangential
 parts; the best feasible result wins.
+
+The problem is built once (:func:`build_cfi_match`: checks, scaling, constraints, a
+:class:`CfiMatchProblem`) and solved from its starts (:func:`solve_cfi_match`); :func:`match_cfi` does both.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, Literal, NamedTuple
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
 
-from pbd.errors import ConfigError, InfeasibleTargetError
+from pbd.errors import ConfigError, InfeasibleTargetError, unknown_choice
 from pbd.features import contact_force_index
 from pbd.primitives import Primitive
+from pbd.targets.params import CONE_MODES, MATCH_MODES, ConeMode, MatchMode
 
 
 class TargetsInputError(ConfigError, ValueError):
@@ -66,18 +71,16 @@ class TargetsInputError(ConfigError, ValueError):
 
 __all__ = [
     "CfiMatch",
+    "CfiMatchProblem",
     "MatchMode",
+    "build_cfi_match",
     "cfi_from_moments",
     "cfi_relative_error",
     "contact_cfi",
     "match_cfi",
+    "solve_cfi_match",
     "target_moments",
 ]
-
-MatchMode = Literal["moments", "singular_values"]
-ConeMode = Literal["exact", "inner"]
-_MATCH_MODES = ("moments", "singular_values")
-_CONE_MODES = ("exact", "inner")
 
 
 class CfiMatch(NamedTuple):
@@ -188,16 +191,8 @@ def target_moments(primitive: Primitive) -> tuple[NDArray[np.float64], ...]:
 
 
 # ---------------------------------------------------------------------------- the optimisation
-def _skew(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    out = np.zeros((*v.shape[:-1], 3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
-
-
-class _Problem:
-    """The scaled matching problem: variables x = f / φ, (3M,)."""
+class _Objective:
+    """The scaled matching objective and its gradient: variables x = f / φ, (3M,)."""
 
     def __init__(
         self,
@@ -211,9 +206,11 @@ class _Problem:
         normal_weight: float,
         scale: float,
     ) -> None:
+        from pbd.control.grasp_matrix import skew  # pbd.control loads Pinocchio: imported when first needed
+
         self.m = arm.shape[0]
         self.n = normals
-        self.a = lam * _skew(arm)  # (M, 3, 3): λ t_j = A_j f_j
+        self.a = lam * skew(arm)  # (M, 3, 3): λ t_j = A_j f_j
         self.phi = scale
         self.sf = s_f / scale**2
         self.st = s_t / scale**2
@@ -245,6 +242,7 @@ class _Problem:
         return (df + dt) / self.norm, grad / self.norm
 
     def fun_grad(self, x: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """Objective value and gradient (3M,) at the scaled forces ``x``."""
         f = x.reshape(self.m, 3)
         val, grad = self._moments_term(f)
         if self.beta > 0.0:  # the CFI of the normal parts: what the object's pads measure
@@ -258,12 +256,12 @@ class _Problem:
         return val, grad.reshape(-1)
 
 
-def _grasp_matrix(arm: NDArray[np.float64]) -> NDArray[np.float64]:
-    m = arm.shape[0]
-    g = np.empty((6, m, 3))
-    g[:3] = np.eye(3)[:, None, :]
-    g[3:] = np.moveaxis(_skew(arm), 0, 1)
-    return g.reshape(6, 3 * m)
+def _tangent_bases(normals: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Two unit tangents (M, 3) each, orthogonal to the unit ``normals`` (M, 3) and to each other."""
+    helper = np.where(np.abs(normals[:, 2:3]) < 0.9, np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]]))
+    t1 = np.cross(normals, helper)
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    return t1, np.cross(normals, t1)
 
 
 def _starts(
@@ -282,15 +280,12 @@ def _starts(
     free: tuple[int, ...] = (),
 ) -> list[NDArray[np.float64]]:
     """Feasible starts (M, 3): grasp-force QP solutions near normal-force patterns of the target's scale."""
-    from pbd.control import optimal_contact_forces  # the control engineer's grasp-force QP
+    from pbd.control import grasp_matrix, optimal_contact_forces  # the control engineer's grasp-force QP
 
     m = positions.shape[0]
     # tangent bases: random starts carry random tangential parts (a start with none sits on a
     # symmetric stationary point where the objective's gradient has no tangential component)
-    helper = np.where(np.abs(normals[:, 2:3]) < 0.9, np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]]))
-    t1 = np.cross(normals, helper)
-    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    t2 = np.cross(normals, t1)
+    t1, t2 = _tangent_bases(normals)
     patterns: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = [(np.ones(m), np.zeros((m, 2)))]
     for _ in range(max(n_starts - 1, 0)):
         tang = rng.normal(size=(m, 2))
@@ -302,7 +297,7 @@ def _starts(
         ref = mags[:, None] * (normals + tang[:, :1] * t1 + tang[:, 1:] * t2)
         w_start = wrench.copy()
         if free:  # components the environment reacts: take the reference's own
-            w_start[list(free)] = (_grasp_matrix(positions - origin) @ ref.reshape(-1))[list(free)]
+            w_start[list(free)] = (grasp_matrix(positions, origin) @ ref.reshape(-1))[list(free)]
         try:
             sol = optimal_contact_forces(
                 positions,
@@ -320,6 +315,331 @@ def _starts(
             continue
         starts.append(np.asarray(sol.forces, dtype=np.float64))
     return starts
+
+
+def _equality_rows(
+    gmat: NDArray[np.float64], w_s: NDArray[np.float64], m: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``G f = w`` as orthonormal rows of G's row space (SLSQP fails on dependent rows, e.g. two
+    antipodal contacts; the starts satisfy the dropped, dependent combinations already)."""
+    if not gmat.shape[0]:
+        return np.zeros((0, 3 * m)), np.zeros(0)
+    u_g, s_g, vt_g = np.linalg.svd(gmat, full_matrices=False)
+    rank = int(np.sum(s_g > 1e-10 * s_g[0]))
+    return vt_g[:rank], (u_g[:, :rank].T @ w_s) / s_g[:rank]
+
+
+@dataclass(frozen=True, eq=False)
+class CfiMatchProblem:
+    """A CFI matching problem built once (:func:`build_cfi_match`), solved by :func:`solve_cfi_match`.
+
+    Variables are the scaled forces ``x = f / scale`` (3M,), ``scale = sqrt(tr S_f*)`` (1 for a zero
+    target). Constraints (module docstring), all on ``x``: ``a_eq x = b_eq`` (the imposed wrench
+    rows, orthonormalised), the smooth cones ``c2 (n·f)² − ‖f‖² ≥ 0``, ``lo ≤ N x ≤ hi`` (normal
+    forces) and ``a_lin x ≥ b_lin`` (the optional linear bounds, both sides stacked).
+
+    Attributes
+    ----------
+    points, normals : ndarray (M, 3)
+        Contact points [m] and unit inward normals, object frame.
+    origin : ndarray (3,) [m]
+        Torque origin.
+    wrench : ndarray (6,)
+        Task wrench [N, N m]; ``rows`` are its imposed components (not ``free``).
+    lam : float [1/m]
+        λ of the CFI.
+    cfi_target : ndarray (6,)
+        CFI of the target moments [N].
+    mu_c : float
+        Friction coefficient of the cone used (inner cone and margin applied).
+    f_min, f_max : float [N]
+        Normal-force bounds.
+    level : float [N]
+        Equal normal force of the target's scale, ``sqrt(tr S_f* / M)`` (the starts' level).
+    scale : float [N]
+        Variable scale φ.
+    zero_target : bool
+        The target is (numerically) zero: the least forces that do the task are the answer.
+    objective : _Objective
+        Objective and gradient in the scaled variables.
+    """
+
+    points: NDArray[np.float64]
+    normals: NDArray[np.float64]
+    origin: NDArray[np.float64]
+    wrench: NDArray[np.float64]
+    free: tuple[int, ...]
+    rows: list[int]
+    lam: float
+    match: str
+    cfi_target: NDArray[np.float64]
+    mu_c: float
+    facets: int
+    f_min: float
+    f_max: float
+    level: float
+    scale: float
+    zero_target: bool
+    objective: _Objective
+    gmat: NDArray[np.float64]
+    w_s: NDArray[np.float64]
+    a_eq: NDArray[np.float64]
+    b_eq: NDArray[np.float64]
+    nrows: NDArray[np.float64]
+    a_lin: NDArray[np.float64]
+    b_lin: NDArray[np.float64]
+    lin_tol: float
+
+    @property
+    def n_contacts(self) -> int:
+        """Number of contacts M."""
+        return int(self.points.shape[0])
+
+    def cone(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Smooth cone constraints (M,) ``c2 (n·f)² − ‖f‖²`` (≥ 0 inside), ``c2 = 1 + μ_c²``."""
+        f = x.reshape(self.n_contacts, 3)
+        fn = np.einsum("mj,mj->m", f, self.normals)
+        return (1.0 + self.mu_c**2) * fn**2 - np.einsum("mj,mj->m", f, f)
+
+    def cone_jacobian(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Jacobian (M, 3M) of :meth:`cone` (block diagonal)."""
+        m = self.n_contacts
+        f = x.reshape(m, 3)
+        fn = np.einsum("mj,mj->m", f, self.normals)
+        rows = 2.0 * (1.0 + self.mu_c**2) * fn[:, None] * self.normals - 2.0 * f
+        jac = np.zeros((m, m, 3))
+        jac[np.arange(m), np.arange(m)] = rows
+        return jac.reshape(m, 3 * m)
+
+    def constraints(self) -> list[dict[str, Any]]:
+        """The constraints in :func:`scipy.optimize.minimize`'s SLSQP form."""
+        a_eq, b_eq, nrows = self.a_eq, self.b_eq, self.nrows
+        lo, hi = self.f_min / self.scale, self.f_max / self.scale
+        out: list[dict[str, Any]] = [
+            {"type": "eq", "fun": lambda x: a_eq @ x - b_eq, "jac": lambda x: a_eq},
+            {"type": "ineq", "fun": self.cone, "jac": self.cone_jacobian},
+            {"type": "ineq", "fun": lambda x: nrows @ x - lo, "jac": lambda x: nrows},
+        ]
+        if math.isfinite(self.f_max):
+            out.append({"type": "ineq", "fun": lambda x: hi - nrows @ x, "jac": lambda x: -nrows})
+        if self.a_lin.shape[0]:
+            a_lin, b_lin = self.a_lin, self.b_lin
+            out.append({"type": "ineq", "fun": lambda x: a_lin @ x - b_lin, "jac": lambda x: a_lin})
+        return out
+
+    def feasible(self, x: NDArray[np.float64]) -> bool:
+        """``x`` satisfies every constraint (within the solver's tolerances)."""
+        tol = 1e-7
+        lo, hi = self.f_min / self.scale, self.f_max / self.scale
+        w_s = self.w_s
+        return bool(
+            np.max(np.abs(self.gmat @ x - w_s), initial=0.0) <= tol * max(1.0, float(np.max(np.abs(w_s), initial=0.0)))
+            and np.min(self.cone(x)) >= -1e-7
+            and np.min(self.nrows @ x - lo) >= -1e-8
+            and (not math.isfinite(self.f_max) or np.max(self.nrows @ x - hi) <= 1e-8)
+            and np.min(self.a_lin @ x - self.b_lin, initial=0.0) >= -self.lin_tol
+        )
+
+    def starts(self, n_starts: int, seed: int, solver: str) -> list[NDArray[np.float64]]:
+        """Feasible starts (M, 3) [N] (:func:`_starts`); InfeasibleTargetError when there is none."""
+        rng = np.random.default_rng(seed)
+        p, n, w, o = self.points, self.normals, self.wrench, self.origin
+        out = _starts(p, n, self.mu_c, w, o, self.f_min, self.f_max, self.level, n_starts, rng, self.facets, solver, self.free)
+        if not out:
+            raise InfeasibleTargetError(
+                f"{self.n_contacts} contacts cannot apply wrench {np.array2string(w, precision=4)} within friction "
+                f"cones (mu={self.mu_c:.3g}) and normal-force bounds [{self.f_min}, {self.f_max}] N; move the "
+                "contacts, raise mu or f_max"
+            )
+        return out
+
+    def result(self, x: NDArray[np.float64], objective: float, n_starts: int) -> CfiMatch:
+        """The :class:`CfiMatch` of the scaled forces ``x``."""
+        forces = x.reshape(self.n_contacts, 3) * self.scale
+        p, n, o, lam = self.points, self.normals, self.origin, self.lam
+        achieved = contact_cfi(forces, p, origin=o, lam=lam)
+        fn = np.einsum("mj,mj->m", forces, n)
+        ft = np.linalg.norm(forces - fn[:, None] * n, axis=1)
+        cfi_normal = contact_cfi(fn[:, None] * n, p, origin=o, lam=lam)
+        return CfiMatch(
+            forces=forces,
+            cfi_target=self.cfi_target,
+            cfi_achieved=achieved,
+            rel_error=cfi_relative_error(achieved, self.cfi_target),
+            objective=float(objective),
+            residual=float(np.max(np.abs(self.gmat @ forces.reshape(-1) - self.wrench[self.rows]), initial=0.0)),
+            cone_margin=float(np.min(self.mu_c * fn - ft)),
+            match=self.match,
+            n_starts=n_starts,
+            cfi_normal=cfi_normal,
+            rel_error_normal=cfi_relative_error(cfi_normal, self.cfi_target),
+        )
+
+
+def _check_inputs(match: str, cone: str, friction_margin: float) -> None:
+    """The modes and the friction margin (ConfigError naming the argument and what is valid)."""
+    if match not in MATCH_MODES:
+        raise TargetsInputError(unknown_choice("match", match, MATCH_MODES, where="match_cfi"))
+    if cone not in CONE_MODES:
+        raise TargetsInputError(unknown_choice("cone", cone, CONE_MODES, where="match_cfi"))
+    if not (0.0 < friction_margin <= 1.0):
+        raise TargetsInputError(f"match_cfi: friction_margin must be in (0, 1], got {friction_margin!r}")
+
+
+def _linear_bounds(
+    linear_bounds: tuple[ArrayLike, ArrayLike, ArrayLike] | None, scale: float, m: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """``lower ≤ A f ≤ upper`` as ``A_s x ≥ b`` on the scaled variables, and its feasibility tolerance."""
+    if linear_bounds is None:
+        return np.zeros((0, 3 * m)), np.zeros(0), 0.0
+    a_lin = scale * np.asarray(linear_bounds[0], dtype=np.float64).reshape(-1, 3 * m)
+    lin_lo = np.asarray(linear_bounds[1], dtype=np.float64).reshape(-1)
+    lin_hi = np.asarray(linear_bounds[2], dtype=np.float64).reshape(-1)
+    a_both = np.vstack([a_lin, -a_lin])
+    b_both = np.concatenate([lin_lo, -lin_hi])
+    return a_both, b_both, 1e-8 * max(1.0, float(np.max(np.abs(b_both))))
+
+
+def build_cfi_match(
+    points: ArrayLike,
+    normals: ArrayLike,
+    force_moment: ArrayLike,
+    torque_moment: ArrayLike,
+    *,
+    mu: float,
+    lam: float,
+    wrench: ArrayLike = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    origin: ArrayLike = (0.0, 0.0, 0.0),
+    free: Sequence[int] = (),
+    linear_bounds: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
+    f_min: float = 0.2,
+    f_max: float = math.inf,
+    match: MatchMode = "singular_values",
+    cone: ConeMode = "inner",
+    facets: int = 8,
+    friction_margin: float = 1.0,
+    tangential_weight: float = 1e-3,
+    normal_weight: float = 0.0,
+) -> CfiMatchProblem:
+    """The matching problem of :func:`match_cfi` (same arguments but the solver's), checked and scaled.
+
+    Raises
+    ------
+    TargetsInputError
+        An unknown ``match``/``cone``, ``friction_margin`` outside (0, 1], points and normals not
+        both (M, 3), or ``free`` components outside 0..5 (a :class:`~pbd.errors.ConfigError`).
+    """
+    from pbd.control.grasp_matrix import grasp_matrix  # pbd.control loads Pinocchio: imported when first needed
+
+    _check_inputs(match, cone, friction_margin)
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+    if n.shape != p.shape or p.shape[0] == 0:
+        raise TargetsInputError(f"points and normals must both be (M, 3) with M >= 1, got {p.shape} and {n.shape}")
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    o = np.asarray(origin, dtype=np.float64).reshape(3)
+    w = np.asarray(wrench, dtype=np.float64).reshape(6)
+    free_rows = tuple(sorted({int(k) for k in free}))
+    if any(k < 0 or k > 5 for k in free_rows):
+        raise TargetsInputError(f"free wrench components must be in 0..5, got {free_rows}")
+    s_f = np.asarray(force_moment, dtype=np.float64).reshape(3, 3)
+    s_t = np.asarray(torque_moment, dtype=np.float64).reshape(3, 3)
+    s_f, s_t = 0.5 * (s_f + s_f.T), 0.5 * (s_t + s_t.T)
+    m = p.shape[0]
+    mu_c = friction_margin * (mu * math.cos(math.pi / facets) if cone == "inner" else float(mu))
+    level = math.sqrt(max(float(np.trace(s_f)), 0.0) / m)
+    scale = level * math.sqrt(m)
+    zero_target = scale <= 1e-9
+    if zero_target:  # a zero target: the least forces that do the task (the first QP start)
+        scale = 1.0
+    rows = [k for k in range(6) if k not in free_rows]
+    gmat = grasp_matrix(p, o)[rows]
+    w_s = w[rows] / scale
+    a_eq, b_eq = _equality_rows(gmat, w_s, m)
+    blocks = np.zeros((m, m, 3))
+    blocks[np.arange(m), np.arange(m)] = n
+    a_lin, b_lin, lin_tol = _linear_bounds(linear_bounds, scale, m)
+    return CfiMatchProblem(
+        points=p,
+        normals=n,
+        origin=o,
+        wrench=w,
+        free=free_rows,
+        rows=rows,
+        lam=lam,
+        match=match,
+        cfi_target=cfi_from_moments(s_f, s_t),
+        mu_c=mu_c,
+        facets=facets,
+        f_min=f_min,
+        f_max=f_max,
+        level=level,
+        scale=scale,
+        zero_target=zero_target,
+        objective=_Objective(p - o, n, s_f, s_t, lam, match, tangential_weight, normal_weight, scale),
+        gmat=gmat,
+        w_s=w_s,
+        a_eq=a_eq,
+        b_eq=b_eq,
+        nrows=blocks.reshape(m, 3 * m),
+        a_lin=a_lin,
+        b_lin=b_lin,
+        lin_tol=lin_tol,
+    )
+
+
+def solve_cfi_match(
+    problem: CfiMatchProblem, *, n_starts: int = 6, seed: int = 0, maxiter: int = 300, solver: str = "daqp"
+) -> CfiMatch:
+    """SLSQP from feasible starts (module docstring); the best feasible result wins.
+
+    Parameters
+    ----------
+    problem : CfiMatchProblem
+        From :func:`build_cfi_match`.
+    n_starts : int
+        Number of starts (the first is the QP solution near equal normal forces).
+    seed : int
+        Seed of the random starts.
+    maxiter : int
+        SLSQP iterations per start.
+    solver : str
+        QP solver (qpsolvers name) for the starts.
+
+    Returns
+    -------
+    CfiMatch
+
+    Raises
+    ------
+    InfeasibleTargetError
+        No forces in the cones and bounds apply the wrench (no feasible start).
+    """
+    starts = problem.starts(n_starts, seed, solver)
+    if problem.zero_target:
+        starts, n_run = starts[:1], 0
+    else:
+        n_run = len(starts)
+    scale, fun_grad = problem.scale, problem.objective.fun_grad
+    constraints = problem.constraints()
+    best_x, best_val = None, math.inf
+    for f0 in starts[:n_run]:
+        x0 = f0.reshape(-1) / scale
+        val0 = fun_grad(x0)[0]
+        if val0 < best_val and problem.feasible(x0):
+            best_x, best_val = x0, val0
+        res = minimize(
+            fun_grad, x0, jac=True, method="SLSQP", constraints=constraints, options={"maxiter": maxiter, "ftol": 1e-12}
+        )
+        x = np.asarray(res.x, dtype=np.float64)
+        if np.all(np.isfinite(x)) and problem.feasible(x):
+            val = fun_grad(x)[0]
+            if val < best_val:
+                best_x, best_val = x, val
+    if best_x is None:  # zero target, or every SLSQP run ended infeasible: the first (feasible QP) start
+        best_x = starts[0].reshape(-1) / scale
+        best_val = fun_grad(best_x)[0] if problem.objective.norm > 0 else math.nan
+    return problem.result(best_x, best_val, n_run)
 
 
 def match_cfi(
@@ -348,6 +668,8 @@ def match_cfi(
     solver: str = "daqp",
 ) -> CfiMatch:
     r"""Contact forces at M robot contacts whose CFI reproduces target moments (module docstring).
+
+    :func:`build_cfi_match` then :func:`solve_cfi_match`.
 
     Parameters
     ----------
@@ -408,140 +730,24 @@ def match_cfi(
     InfeasibleTargetError
         No forces in the cones and bounds apply ``wrench`` (no feasible start).
     """
-    if match not in _MATCH_MODES:
-        raise TargetsInputError(f"match must be one of {_MATCH_MODES}, got {match!r}")
-    if cone not in _CONE_MODES:
-        raise TargetsInputError(f"cone must be one of {_CONE_MODES}, got {cone!r}")
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
-    if n.shape != p.shape or p.shape[0] == 0:
-        raise TargetsInputError(f"points and normals must both be (M, 3) with M >= 1, got {p.shape} and {n.shape}")
-    n = n / np.linalg.norm(n, axis=1, keepdims=True)
-    o = np.asarray(origin, dtype=np.float64).reshape(3)
-    w = np.asarray(wrench, dtype=np.float64).reshape(6)
-    free = tuple(sorted({int(k) for k in free}))
-    if any(k < 0 or k > 5 for k in free):
-        raise TargetsInputError(f"free wrench components must be in 0..5, got {free}")
-    s_f = np.asarray(force_moment, dtype=np.float64).reshape(3, 3)
-    s_t = np.asarray(torque_moment, dtype=np.float64).reshape(3, 3)
-    s_f, s_t = 0.5 * (s_f + s_f.T), 0.5 * (s_t + s_t.T)
-    cfi_target = cfi_from_moments(s_f, s_t)
-    m = p.shape[0]
-    if not (0.0 < friction_margin <= 1.0):
-        raise TargetsInputError(f"friction_margin must be in (0, 1], got {friction_margin!r}")
-    mu_c = friction_margin * (mu * math.cos(math.pi / facets) if cone == "inner" else float(mu))
-    arm = p - o
-    level = math.sqrt(max(float(np.trace(s_f)), 0.0) / m)
-    rng = np.random.default_rng(seed)
-    starts = _starts(p, n, mu_c, w, o, f_min, f_max, level, n_starts, rng, facets, solver, free)
-    if not starts:
-        raise InfeasibleTargetError(
-            f"{m} contacts cannot apply wrench {np.array2string(w, precision=4)} within friction cones "
-            f"(mu={mu_c:.3g}) and normal-force bounds [{f_min}, {f_max}] N; move the contacts, raise mu or f_max"
-        )
-    scale = level * math.sqrt(m)
-    if scale <= 1e-9:  # a zero target: the least forces that do the task (the first QP start)
-        scale = 1.0
-        starts, n_starts_run = starts[:1], 0
-    else:
-        n_starts_run = len(starts)
-    prob = _Problem(arm, n, s_f, s_t, lam, match, tangential_weight, normal_weight, scale)
-    rows = [k for k in range(6) if k not in free]
-    gfull = _grasp_matrix(arm)
-    gmat = gfull[rows]
-    w_s = w[rows] / scale
-    c2 = 1.0 + mu_c**2
-    lo, hi = f_min / scale, f_max / scale
-
-    def cone_fun(x: NDArray[np.float64]) -> NDArray[np.float64]:
-        f = x.reshape(m, 3)
-        fn = np.einsum("mj,mj->m", f, n)
-        return c2 * fn**2 - np.einsum("mj,mj->m", f, f)
-
-    def cone_jac(x: NDArray[np.float64]) -> NDArray[np.float64]:
-        f = x.reshape(m, 3)
-        fn = np.einsum("mj,mj->m", f, n)
-        rows = 2.0 * c2 * fn[:, None] * n - 2.0 * f
-        jac = np.zeros((m, m, 3))
-        jac[np.arange(m), np.arange(m)] = rows
-        return jac.reshape(m, 3 * m)
-
-    blocks = np.zeros((m, m, 3))
-    blocks[np.arange(m), np.arange(m)] = n
-    nrows = blocks.reshape(m, 3 * m)
-    # equalities as orthonormal rows of G's row space: SLSQP fails on dependent rows (e.g. two
-    # antipodal contacts); the starts satisfy the dropped (dependent) combinations already
-    if gmat.shape[0]:
-        u_g, s_g, vt_g = np.linalg.svd(gmat, full_matrices=False)
-        rank = int(np.sum(s_g > 1e-10 * s_g[0]))
-        a_eq, b_eq = vt_g[:rank], (u_g[:, :rank].T @ w_s) / s_g[:rank]
-    else:
-        a_eq, b_eq = np.zeros((0, 3 * m)), np.zeros(0)
-    constraints = [
-        {"type": "eq", "fun": lambda x: a_eq @ x - b_eq, "jac": lambda x: a_eq},
-        {"type": "ineq", "fun": cone_fun, "jac": cone_jac},
-        {"type": "ineq", "fun": lambda x: nrows @ x - lo, "jac": lambda x: nrows},
-    ]
-    if math.isfinite(f_max):
-        constraints.append({"type": "ineq", "fun": lambda x: hi - nrows @ x, "jac": lambda x: -nrows})
-    if linear_bounds is not None:
-        a_lin = scale * np.asarray(linear_bounds[0], dtype=np.float64).reshape(-1, 3 * m)
-        lin_lo = np.asarray(linear_bounds[1], dtype=np.float64).reshape(-1)
-        lin_hi = np.asarray(linear_bounds[2], dtype=np.float64).reshape(-1)
-        a_both = np.vstack([a_lin, -a_lin])
-        b_both = np.concatenate([lin_lo, -lin_hi])
-        constraints.append({"type": "ineq", "fun": lambda x: a_both @ x - b_both, "jac": lambda x: a_both})
-        lin_tol = 1e-8 * max(1.0, float(np.max(np.abs(b_both))))
-    else:
-        a_both, b_both, lin_tol = np.zeros((0, 3 * m)), np.zeros(0), 0.0
-
-    def feasible(x: NDArray[np.float64]) -> bool:
-        tol = 1e-7
-        return bool(
-            np.max(np.abs(gmat @ x - w_s), initial=0.0) <= tol * max(1.0, float(np.max(np.abs(w_s), initial=0.0)))
-            and np.min(cone_fun(x)) >= -1e-7
-            and np.min(nrows @ x - lo) >= -1e-8
-            and (not math.isfinite(f_max) or np.max(nrows @ x - hi) <= 1e-8)
-            and np.min(a_both @ x - b_both, initial=0.0) >= -lin_tol
-        )
-
-    best_x, best_val = None, math.inf
-    for f0 in starts[:n_starts_run]:
-        x0 = f0.reshape(-1) / scale
-        val0 = prob.fun_grad(x0)[0]
-        if val0 < best_val and feasible(x0):
-            best_x, best_val = x0, val0
-        res = minimize(
-            prob.fun_grad,
-            x0,
-            jac=True,
-            method="SLSQP",
-            constraints=constraints,
-            options={"maxiter": maxiter, "ftol": 1e-12},
-        )
-        x = np.asarray(res.x, dtype=np.float64)
-        if np.all(np.isfinite(x)) and feasible(x):
-            val = prob.fun_grad(x)[0]
-            if val < best_val:
-                best_x, best_val = x, val
-    if best_x is None:  # zero target, or every SLSQP run ended infeasible: the first (feasible QP) start
-        best_x = starts[0].reshape(-1) / scale
-        best_val = prob.fun_grad(best_x)[0] if prob.norm > 0 else math.nan
-    forces = best_x.reshape(m, 3) * scale
-    achieved = contact_cfi(forces, p, origin=o, lam=lam)
-    fn = np.einsum("mj,mj->m", forces, n)
-    ft = np.linalg.norm(forces - fn[:, None] * n, axis=1)
-    cfi_normal = contact_cfi(fn[:, None] * n, p, origin=o, lam=lam)
-    return CfiMatch(
-        forces=forces,
-        cfi_target=cfi_target,
-        cfi_achieved=achieved,
-        rel_error=cfi_relative_error(achieved, cfi_target),
-        objective=float(best_val),
-        residual=float(np.max(np.abs(gmat @ forces.reshape(-1) - w[rows]), initial=0.0)),
-        cone_margin=float(np.min(mu_c * fn - ft)),
+    problem = build_cfi_match(
+        points,
+        normals,
+        force_moment,
+        torque_moment,
+        mu=mu,
+        lam=lam,
+        wrench=wrench,
+        origin=origin,
+        free=free,
+        linear_bounds=linear_bounds,
+        f_min=f_min,
+        f_max=f_max,
         match=match,
-        n_starts=n_starts_run,
-        cfi_normal=cfi_normal,
-        rel_error_normal=cfi_relative_error(cfi_normal, cfi_target),
+        cone=cone,
+        facets=facets,
+        friction_margin=friction_margin,
+        tangential_weight=tangential_weight,
+        normal_weight=normal_weight,
     )
+    return solve_cfi_match(problem, n_starts=n_starts, seed=seed, maxiter=maxiter, solver=solver)

@@ -326,6 +326,153 @@ def _steps_from(neighbours: dict[str, tuple[str, ...]], start: str, max_steps: i
     return dist
 
 
+class _ContactSearch:
+    """One search's scoring of assignments, with its caches (scores, postures, single-pad reachability).
+
+    Parameters are those of :func:`select_contacts`; ``history`` lists every assignment scored.
+    """
+
+    def __init__(
+        self,
+        layout: SensorLayout,
+        force_moment: ArrayLike,
+        torque_moment: ArrayLike,
+        *,
+        mu: float,
+        wrench: ArrayLike,
+        search_starts: int,
+        reachable: Callable[[ContactSet], NDArray[np.float64] | None] | None,
+        pad_reachable: Callable[[int, str], bool] | None,
+        force_bounds: Callable[[ContactSet], tuple[NDArray[np.float64], ...] | None] | None,
+        match_kwargs: dict[str, Any],
+    ) -> None:
+        self.layout = layout
+        self.force_moment, self.torque_moment = force_moment, torque_moment
+        self.mu, self.wrench = mu, wrench
+        self.reachable, self.pad_reachable, self.force_bounds = reachable, pad_reachable, force_bounds
+        self.match_kwargs = match_kwargs
+        self.search_kwargs = dict(match_kwargs)
+        self.search_kwargs["n_starts"] = search_starts
+        self.beta = float(match_kwargs.get("normal_weight", 0.0))
+        self.cache: dict[tuple[str, ...], float] = {}
+        self.postures: dict[tuple[str, ...], NDArray[np.float64] | None] = {}
+        self.pad_ok: dict[tuple[int, str], bool] = {}
+        self.history: list[tuple[tuple[str, ...], float]] = []
+
+    def matched(self, cs: ContactSet, kwargs: dict[str, Any], bounded: bool = True) -> CfiMatch:
+        """CFI match on the active contacts of ``cs``; within ``force_bounds`` when ``bounded``."""
+        act = cs.active_index
+
+        def run(**extra: Any) -> CfiMatch:
+            return match_cfi(
+                cs.points[act],
+                cs.normals[act],
+                self.force_moment,
+                self.torque_moment,
+                mu=self.mu,
+                lam=1.0 / self.layout.radius,
+                wrench=self.wrench,
+                origin=self.layout.torque_origin,
+                **kwargs,
+                **extra,
+            )
+
+        res = run()
+        bounds = None if (self.force_bounds is None or not bounded) else self.force_bounds(cs)
+        if bounds is not None and not _within(bounds, res.forces):
+            res = run(linear_bounds=bounds)
+            if not _within(bounds, res.forces):  # no start reached forces within the bounds
+                raise InfeasibleTargetError(f"contacts {cs.key}: no CFI match within the force bounds")
+        return res
+
+    def score(self, cs: ContactSet) -> float:
+        """Relative CFI error + β × that of the normal parts (search starts; inf: infeasible), cached."""
+        key = cs.key
+        if key not in self.cache:
+            try:
+                res = self.matched(cs, self.search_kwargs)
+                self.cache[key] = res.rel_error + self.beta * res.rel_error_normal
+            except InfeasibleTargetError:
+                self.cache[key] = math.inf
+            self.history.append((key, self.cache[key]))
+        return self.cache[key]
+
+    def posture_of(self, cs: ContactSet) -> tuple[bool, NDArray[np.float64] | None]:
+        """Whether the hand reaches ``cs`` and the posture that does (None without ``reachable``), cached."""
+        if self.reachable is None:
+            return True, None
+        key = cs.key
+        if key not in self.postures:
+            self.postures[key] = self.reachable(cs)
+        return self.postures[key] is not None, self.postures[key]
+
+    def pad_allowed(self, j: int, pad: str) -> bool:
+        """Fingertip ``j`` alone reaches ``pad`` (always without ``pad_reachable``), cached."""
+        if self.pad_reachable is None:
+            return True
+        if (j, pad) not in self.pad_ok:
+            self.pad_ok[(j, pad)] = bool(self.pad_reachable(j, pad))
+        return self.pad_ok[(j, pad)]
+
+    def start_score(self, default: ContactSet) -> float:
+        """Score of the default assignment; InfeasibleTargetError if it is unreachable or infeasible."""
+        if not self.posture_of(default)[0]:
+            raise InfeasibleTargetError(
+                f"the default contact set {dict(zip(default.fingertips, default.sensors, strict=True))} is not "
+                "reachable by the hand; give a reachable one"
+            )
+        err = self.score(default)
+        feasible = math.isfinite(err)
+        if not feasible and self.force_bounds is not None:  # infeasible within the bounds only: search on
+            try:
+                self.matched(default, self.search_kwargs, bounded=False)
+                feasible = True  # any move that scores within the bounds improves on it
+            except InfeasibleTargetError:
+                pass
+        if not feasible:
+            raise InfeasibleTargetError(
+                f"the contacts {list(default.sensors)} cannot apply wrench "
+                f"{np.array2string(np.asarray(self.wrench, dtype=float), precision=4)} within the friction cones "
+                f"(mu={self.mu})"
+            )
+        return err
+
+    def moves(
+        self,
+        current: ContactSet,
+        neighbours: dict[str, tuple[str, ...]],
+        allowed: list[dict[str, int]],
+        min_active: int | None,
+    ) -> list[tuple[float, int, ContactSet]]:
+        """Every move from ``current`` (lift one fingertip, or move one to a free neighbouring pad), scored."""
+        used = {s for s, a in zip(current.sensors, current.active, strict=True) if a}
+        moves: list[tuple[float, int, ContactSet]] = []
+        n_active = int(sum(current.active))
+        for j, pad in enumerate(current.sensors):
+            if not current.active[j]:
+                continue
+            if min_active is not None and n_active > min_active:
+                lifted = current.lifted(j)
+                moves.append((self.score(lifted), len(moves), lifted))
+            for nb in neighbours[str(pad)]:
+                if nb in used or nb not in allowed[j] or not self.pad_allowed(j, nb):
+                    continue
+                cand = current.with_pad(self.layout, j, nb)
+                moves.append((self.score(cand), len(moves), cand))
+        return moves
+
+    def best_move(
+        self, moves: list[tuple[float, int, ContactSet]], current_err: float
+    ) -> tuple[ContactSet, float] | None:
+        """The best-scoring reachable move that improves on ``current_err`` (None: a local minimum)."""
+        for err, _, cand in sorted(moves, key=lambda item: (item[0], item[1])):
+            if err >= current_err:
+                return None
+            if self.posture_of(cand)[0]:
+                return cand, err
+        return None
+
+
 def select_contacts(
     layout: SensorLayout,
     default: ContactSet,
@@ -395,117 +542,28 @@ def select_contacts(
         raise LayoutError(
             f"select_contacts: every fingertip of the default set must be on a pad, got {default.sensors}"
         )
-    lam = 1.0 / layout.radius
-    origin = layout.torque_origin
     neighbours = pad_neighbours(layout)
     allowed = [_steps_from(neighbours, str(p), max_steps) for p in default.sensors]
-    search_kwargs = dict(match_kwargs)
-    search_kwargs["n_starts"] = search_starts
-    beta = float(match_kwargs.get("normal_weight", 0.0))
-    cache: dict[tuple[str, ...], float] = {}
-    postures: dict[tuple[str, ...], NDArray[np.float64] | None] = {}
-    pad_ok: dict[tuple[int, str], bool] = {}
-    history: list[tuple[tuple[str, ...], float]] = []
-
-    def key_of(cs: ContactSet) -> tuple[str, ...]:
-        return cs.key
-
-    def matched(cs: ContactSet, kwargs: dict[str, Any], bounded: bool = True) -> CfiMatch:
-        act = cs.active_index
-
-        def run(**extra: Any) -> CfiMatch:
-            return match_cfi(
-                cs.points[act],
-                cs.normals[act],
-                force_moment,
-                torque_moment,
-                mu=mu,
-                lam=lam,
-                wrench=wrench,
-                origin=origin,
-                **kwargs,
-                **extra,
-            )
-
-        res = run()
-        bounds = None if (force_bounds is None or not bounded) else force_bounds(cs)
-        if bounds is not None and not _within(bounds, res.forces):
-            res = run(linear_bounds=bounds)
-            if not _within(bounds, res.forces):  # no start reached forces within the bounds
-                raise InfeasibleTargetError(f"contacts {cs.key}: no CFI match within the force bounds")
-        return res
-
-    def score(cs: ContactSet) -> float:
-        key = key_of(cs)
-        if key not in cache:
-            try:
-                res = matched(cs, search_kwargs)
-                cache[key] = res.rel_error + beta * res.rel_error_normal
-            except InfeasibleTargetError:
-                cache[key] = math.inf
-            history.append((key, cache[key]))
-        return cache[key]
-
-    def posture_of(cs: ContactSet) -> tuple[bool, NDArray[np.float64] | None]:
-        if reachable is None:
-            return True, None
-        key = key_of(cs)
-        if key not in postures:
-            postures[key] = reachable(cs)
-        return postures[key] is not None, postures[key]
-
-    def pad_allowed(j: int, pad: str) -> bool:
-        if pad_reachable is None:
-            return True
-        if (j, pad) not in pad_ok:
-            pad_ok[(j, pad)] = bool(pad_reachable(j, pad))
-        return pad_ok[(j, pad)]
-
-    ok, _ = posture_of(default)
-    if not ok:
-        raise InfeasibleTargetError(
-            f"the default contact set {dict(zip(default.fingertips, default.sensors, strict=True))} is not reachable "
-            "by the hand; give a reachable one"
-        )
-    current, current_err = default, score(default)
-    feasible = math.isfinite(current_err)
-    if not feasible and force_bounds is not None:  # infeasible within the bounds only: search on
-        try:
-            matched(default, search_kwargs, bounded=False)
-            feasible = True  # any move that scores within the bounds improves on it
-        except InfeasibleTargetError:
-            pass
-    if not feasible:
-        raise InfeasibleTargetError(
-            f"the contacts {list(default.sensors)} cannot apply wrench "
-            f"{np.array2string(np.asarray(wrench, dtype=float), precision=4)} within the friction cones (mu={mu})"
-        )
-    while current_err > tolerance and len(cache) < max_evaluations:
-        used = {s for s, a in zip(current.sensors, current.active, strict=True) if a}
-        moves: list[tuple[float, int, ContactSet]] = []
-        n_active = int(sum(current.active))
-        for j, pad in enumerate(current.sensors):
-            if not current.active[j]:
-                continue
-            if min_active is not None and n_active > min_active:
-                lifted = current.lifted(j)
-                moves.append((score(lifted), len(moves), lifted))
-            for nb in neighbours[str(pad)]:
-                if nb in used or nb not in allowed[j] or not pad_allowed(j, nb):
-                    continue
-                cand = current.with_pad(layout, j, nb)
-                moves.append((score(cand), len(moves), cand))
-        moved = False
-        for err, _, cand in sorted(moves, key=lambda item: (item[0], item[1])):
-            if err >= current_err:
-                break
-            if posture_of(cand)[0]:
-                current, current_err, moved = cand, err, True
-                break
-        if not moved:
+    search = _ContactSearch(
+        layout,
+        force_moment,
+        torque_moment,
+        mu=mu,
+        wrench=wrench,
+        search_starts=search_starts,
+        reachable=reachable,
+        pad_reachable=pad_reachable,
+        force_bounds=force_bounds,
+        match_kwargs=match_kwargs,
+    )
+    current, current_err = default, search.start_score(default)
+    while current_err > tolerance and len(search.cache) < max_evaluations:
+        step = search.best_move(search.moves(current, neighbours, allowed, min_active), current_err)
+        if step is None:
             break
+        current, current_err = step
     try:
-        final = matched(current, match_kwargs)
+        final = search.matched(current, match_kwargs)
     except InfeasibleTargetError:  # not within the bounds with all starts: the caller checks again
-        final = matched(current, match_kwargs, bounded=False)
-    return Selection(current, final, posture_of(current)[1], len(cache), history)
+        final = search.matched(current, match_kwargs, bounded=False)
+    return Selection(current, final, search.posture_of(current)[1], len(search.cache), search.history)

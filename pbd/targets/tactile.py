@@ -38,13 +38,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pbd.errors import InfeasibleTargetError, LayoutError
+from pbd.errors import ConfigError, InfeasibleTargetError, LayoutError, unknown_choice
 from pbd.objects.cylinder import Cylinder
 from pbd.primitives import Primitive
 from pbd.sensing.layout import SensorLayout
 from pbd.targets.cfi_matching import TargetsInputError, cfi_relative_error, contact_cfi
 from pbd.targets.contact_selection import ContactSet, joint_torques, object_pose
-from pbd.targets.force_targets import PrimitiveTargets
+from pbd.targets.force_targets import PrimitiveTargets, weight_wrench
+from pbd.targets.params import REGION_FORCES
 
 __all__ = [
     "ACTIVE_LEVELS",
@@ -56,9 +57,6 @@ __all__ = [
     "tactile_capacity_scale",
     "tactile_targets",
 ]
-
-REGION_FORCES = ("mean", "total")
-"""Ways to turn a region's mean reading into a force (:func:`region_gains`)."""
 
 ACTIVE_LEVELS = ("LowActive", "HighActive")
 """Activation levels that make a region (and its finger) active (Faria: NotActive is [0, 10])."""
@@ -89,7 +87,7 @@ def region_gains(layout: SensorLayout, region_force: str = "mean") -> tuple[dict
     element read the mean).
     """
     if region_force not in REGION_FORCES:
-        raise TargetsInputError(f"region_force must be one of {REGION_FORCES}, got {region_force!r}")
+        raise TargetsInputError(unknown_choice("region_force", region_force, REGION_FORCES, where="region_gains"))
     n = layout.n_sensors
     if layout.calibration is None:
         if layout.reading_units != "N":
@@ -265,15 +263,13 @@ def tactile_targets(
     solver : str
         QP solver (qpsolvers name).
     """
-    from pbd.control import optimal_contact_forces
-
     cyl = cylinder or Cylinder.from_object(layout.object)
     mags, active, info = fingertip_region_forces(primitive, layout, hand, region_force)
     contacts = cylinder_contacts(cyl, prism_contacts)
     m = contacts.n_contacts
     if wrench is None:
-        from pbd.targets.force_targets import weight_wrench
-
+        if cyl.mass is None:
+            raise ConfigError(f"object {cyl.name!r} has no mass: give a wrench (or the object's mass) for its targets")
         wrench = weight_wrench(cyl.mass, object_pose(hand)[1])
     w = np.asarray(wrench, dtype=np.float64).reshape(6)
     lam = 1.0 / cyl.r_max
@@ -282,36 +278,17 @@ def tactile_targets(
     posture: NDArray[np.float64] | None = None
     scale = float(force_scale)
     if np.any(active):
-        q, ik_err = _cylinder_posture(hand, contacts, active)
-        posture = q
+        posture, ik_err = _cylinder_posture(hand, contacts, active)
         extra["posture_error_m"] = float(ik_err)
         if fit_to_hand is not None:
             pattern = scale * mags[:, None] * contacts.normals
-            scale *= _capacity_scale(hand, q, contacts, pattern, active, fit_to_hand)
+            scale *= _capacity_scale(hand, posture, contacts, pattern, active, fit_to_hand)
     extra["force_scale"] = scale
     mags = scale * mags
-    reference = np.maximum(mags, f_min)[:, None] * contacts.normals
-    if np.any(active):
-        sel = np.flatnonzero(active)
+    if posture is not None:
+        reference = np.maximum(mags, f_min)[:, None] * contacts.normals
         mu_c = friction_margin * mu * math.cos(math.pi / facets)
-        try:
-            sol = optimal_contact_forces(
-                contacts.points[sel],
-                contacts.normals[sel],
-                mu_c,
-                w,
-                f_min=f_min,
-                facets=facets,
-                reference=reference[sel],
-                solver=solver,
-            )
-            forces[sel] = sol.forces
-        except InfeasibleTargetError as err:
-            if err.best_effort is None:
-                raise
-            forces[sel] = np.asarray(err.best_effort)
-            extra["status"] = "best_effort"
-            extra["message"] = str(err)
+        forces = _balanced_forces(contacts, active, reference, mu_c, w, f_min, facets, solver, extra)
         tau = joint_torques(hand, posture, contacts.points, forces, active)
         extra["max_torque_ratio"] = float(np.max(np.abs(tau) / np.asarray(hand.torque_limit, dtype=np.float64)))
     glove_forces = np.where(active[:, None], mags[:, None] * contacts.normals, 0.0)
@@ -320,10 +297,7 @@ def tactile_targets(
     fn = np.einsum("mj,mj->m", forces, contacts.normals)
     cfi_normal = contact_cfi(fn[:, None] * contacts.normals, contacts.points, lam=lam)
     extra["glove_normal_forces"] = (mags / scale if scale > 0 else mags).tolist()
-    g_res = np.zeros(6)
-    g_res[:3] = forces.sum(axis=0)
-    g_res[3:] = np.cross(contacts.points, forces).sum(axis=0)
-    extra["wrench_residual"] = float(np.max(np.abs(g_res - w))) if np.any(active) else None
+    extra["wrench_residual"] = _wrench_residual(contacts.points, forces, w) if np.any(active) else None
     return PrimitiveTargets(
         primitive=primitive.id,
         kind="tactile",
@@ -342,3 +316,51 @@ def tactile_targets(
         fingers=tuple(hand.fingers),
         extra=extra,
     )
+
+
+def _balanced_forces(
+    contacts: ContactSet,
+    active: NDArray[np.bool_],
+    reference: NDArray[np.float64],
+    mu_c: float,
+    wrench: NDArray[np.float64],
+    f_min: float,
+    facets: int,
+    solver: str,
+    extra: dict[str, Any],
+) -> NDArray[np.float64]:
+    """Forces (M, 3) [N] of the active fingertips that apply ``wrench``, nearest the glove's ``reference``.
+
+    The grasp-force QP of :mod:`pbd.control`; when it is infeasible, its best-effort (least
+    violation) forces, with ``extra["status"] = "best_effort"`` and the QP's message.
+    """
+    from pbd.control import optimal_contact_forces
+
+    forces = np.zeros((contacts.n_contacts, 3))
+    sel = np.flatnonzero(active)
+    try:
+        sol = optimal_contact_forces(
+            contacts.points[sel],
+            contacts.normals[sel],
+            mu_c,
+            wrench,
+            f_min=f_min,
+            facets=facets,
+            reference=reference[sel],
+            solver=solver,
+        )
+        forces[sel] = sol.forces
+    except InfeasibleTargetError as err:
+        if err.best_effort is None:
+            raise
+        forces[sel] = np.asarray(err.best_effort)
+        extra["status"] = "best_effort"
+        extra["message"] = str(err)
+    return forces
+
+
+def _wrench_residual(points: NDArray[np.float64], forces: NDArray[np.float64], wrench: NDArray[np.float64]) -> float:
+    """``‖G f − w‖_∞`` [N, N m] of forces (M, 3) at points (M, 3) about the object origin."""
+    from pbd.control.grasp_matrix import grasp_matrix  # pbd.control loads Pinocchio: imported when first needed
+
+    return float(np.max(np.abs(grasp_matrix(points) @ forces.reshape(-1) - wrench)))
