@@ -51,6 +51,7 @@ def _prepare(demo_name: str, robot: str, tactile_model: object) -> tuple:
     from pbd.robot.mug import is_glove_layout
     from pbd.segmentation import segment
     from pbd.targets import make_targets
+    from pbd.execution.schedule import TransitionTiming
     from pbd.targets.glove import glove_fixture, glove_params, glove_targets, glove_timing
 
     path = Path(demo_name) if demo_name.endswith(".h5") else demos_dir() / f"{demo_name}.h5"
@@ -59,7 +60,7 @@ def _prepare(demo_name: str, robot: str, tactile_model: object) -> tuple:
     if is_glove_layout(demo.layout):
         seq, _ = segment(demo, method="tactile", model=tactile_model, random_state=0)
         targets = glove_targets(seq, hand, **glove_params(None))
-        fixture, timing = glove_fixture(FIXTURE, FIXTURE), glove_timing()
+        fixture, timing = glove_fixture(FIXTURE, FIXTURE), TransitionTiming(**glove_timing())
     else:
         seq, _ = segment(demo, method="cfi", k=2, random_state=0)
         targets = make_targets(seq, hand, fixture=FIXTURE)

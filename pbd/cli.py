@@ -65,7 +65,7 @@ COMMAND_MODULES = (
     "pbd.segmentation.commands",  # segment, train-tactile, evaluate-segmentation
     "pbd.robot.commands",  # render
     "pbd.control.commands",
-    "pbd.targets_commands",  # targets
+    "pbd.targets.commands",  # targets
     "pbd.execution.commands",  # execute, replay
     "pbd.evaluation.commands",  # evaluate
     "pbd.pipeline_commands",  # run
@@ -108,7 +108,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "robots": ("pbd.robot.commands", "list the shipped robots or describe one"),
     "grasp-forces": ("pbd.control.commands", "fingertip forces holding the prism against gravity (grasp-force QP)"),
-    "targets": ("pbd.targets_commands", "map primitives to contact-force targets for a robot hand"),
+    "targets": ("pbd.targets.commands", "map primitives to contact-force targets for a robot hand"),
     "execute": ("pbd.execution.commands", "run a primitive sequence on a simulated hand, write the execution log"),
     "replay": (
         "pbd.execution.commands",

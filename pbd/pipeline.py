@@ -156,6 +156,7 @@ def run_pipeline(
     from pbd import logs
     from pbd.evaluation import evaluate, write_report
     from pbd.execution import execute
+    from pbd.execution.schedule import TransitionTiming
     from pbd.robot import load_hand
     from pbd.robot.scene import build_scene
     from pbd.segmentation import segment
@@ -201,7 +202,7 @@ def run_pipeline(
         control_rate=control_rate,
         progress=progress,
         controller_params=controller_params,
-        timing=setup.timing(),
+        timing=None if (overrides := setup.timing()) is None else TransitionTiming(**overrides),
     )
     interrupted = bool(exec_log.meta.get("interrupted"))
     exec_log.meta["demo"] = str(demo_file)

@@ -31,9 +31,22 @@ from pbd._io import atomic_write_json, read_json, to_jsonable
 from pbd.errors import ModelFormatError, shorten
 from pbd.sensing.layout import SensorLayout
 
-__all__ = ["PRIMITIVES_SCHEMA", "Primitive", "PrimitiveKind", "PrimitiveSequence", "Segment", "segments_from_labels"]
+__all__ = [
+    "PRIMITIVES_SCHEMA",
+    "TARGETS_SCHEMA",
+    "Primitive",
+    "PrimitiveKind",
+    "PrimitiveSequence",
+    "Segment",
+    "check_targets_document",
+    "segments_from_labels",
+]
 
 PRIMITIVES_SCHEMA = "pbd.primitives/1"
+TARGETS_SCHEMA = "pbd.targets/1"
+"""Schema of the force targets a sequence may embed (:class:`pbd.targets.ForceTargets`)."""
+TARGETS_KEYS = frozenset({"schema", "robot", "object", "mu", "lam", "torque_origin", "params", "primitives"})
+"""Top-level keys of a ``pbd.targets/1`` document."""
 PrimitiveKind = Literal["noncontact", "contact", "tactile"]
 _KINDS = ("noncontact", "contact", "tactile")
 _METHODS = ("cfi", "raw", "tactile", "")
@@ -65,11 +78,34 @@ _PRIMITIVE_ARRAYS = (
 _SEQUENCE_KEYS = {"schema", "source", "method", "params", "rate", "layout", "primitives", "segments", "targets"}
 
 
-def _check_embedded_targets(targets: Any, where: str) -> None:
-    """The ``targets`` of a sequence: a whole ``pbd.targets/1`` document, checked as ForceTargets.load does."""
-    from pbd.targets import ForceTargets
+def check_targets_document(d: Any, where: str = "targets") -> None:
+    """Check the envelope of a ``pbd.targets/1`` document (raise :class:`ModelFormatError`).
 
-    ForceTargets.from_dict(targets, where=f"{where}: targets")
+    A JSON object of that schema with only its keys, ``robot``, ``object``, ``mu`` and a non-empty
+    list ``primitives`` of objects. What a sequence checks of the targets it embeds; the per-primitive
+    contents are checked where the targets are read (:meth:`pbd.targets.ForceTargets.from_dict`,
+    which starts with this check).
+    """
+    if not isinstance(d, dict):
+        raise ModelFormatError(f"{where}: expected a JSON object with schema {TARGETS_SCHEMA!r}, got {shorten(d)}")
+    if d.get("schema") != TARGETS_SCHEMA:
+        raise ModelFormatError(f"{where}: schema {shorten(d.get('schema'))} is not {TARGETS_SCHEMA!r}")
+    unknown = sorted(set(d) - TARGETS_KEYS)
+    if unknown:
+        raise ModelFormatError(f"{where}: unknown key(s) {shorten(unknown)}; valid keys are {sorted(TARGETS_KEYS)}")
+    for key in ("robot", "object", "mu", "primitives"):
+        if key not in d:
+            raise ModelFormatError(f"{where}: missing key {key!r}")
+    if not isinstance(d["primitives"], list):
+        raise ModelFormatError(f"{where}: 'primitives' must be a list of per-primitive targets")
+    if not d["primitives"]:
+        raise ModelFormatError(f"{where}: 'primitives' is empty; expected the targets of each primitive")
+    for i, p in enumerate(d["primitives"]):
+        if not isinstance(p, dict) or "primitive" not in p:
+            raise ModelFormatError(
+                f"{where}: primitives[{i}]: expected an object with key 'primitive' (and fingertips, forces, ...), "
+                f"got {shorten(p)}"
+            )
 
 
 def _arr(value: Any, shape: tuple[int, ...] | None, what: str) -> NDArray[np.float64] | None:
@@ -132,6 +168,7 @@ class Primitive:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (``primitives[i]`` of ``pbd.primitives/1``)."""
         d: dict[str, Any] = {"id": int(self.id), "kind": self.kind, "n_frames": int(self.n_frames), "label": self.label}
         for key in ("cfi_mean", "cfi_std", "U_f", "U_t", "force_moment", "torque_moment", "mean_forces"):
             v = getattr(self, key)
@@ -200,6 +237,7 @@ class Segment:
 
     @property
     def duration(self) -> float:
+        """``end - start`` [s]."""
         return self.end - self.start
 
 
@@ -272,9 +310,11 @@ class PrimitiveSequence:
     # ------------------------------------------------------------------ queries
     @property
     def n_primitives(self) -> int:
+        """Number of distinct primitives."""
         return len(self.primitives)
 
     def primitive(self, pid: int) -> Primitive:
+        """The primitive with id ``pid`` (ModelFormatError listing the ids if there is none)."""
         for p in self.primitives:
             if p.id == pid:
                 return p
@@ -287,6 +327,7 @@ class PrimitiveSequence:
 
     @property
     def duration(self) -> float:
+        """Time from the first segment's start to the last one's end [s] (0 without segments)."""
         return self.segments[-1].end - self.segments[0].start if self.segments else 0.0
 
     def frame_labels(self, time: ArrayLike) -> NDArray[np.int64]:
@@ -307,6 +348,7 @@ class PrimitiveSequence:
 
     # ------------------------------------------------------------------ JSON
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (schema ``pbd.primitives/1``)."""
         return {
             "schema": PRIMITIVES_SCHEMA,
             "source": self.source,
@@ -364,7 +406,7 @@ class PrimitiveSequence:
         rate = _fields.number(d.get("rate"), where, "rate", optional=True, positive=True)
         targets = d.get("targets")
         if targets is not None:
-            _check_embedded_targets(targets, where)
+            check_targets_document(targets, f"{where}: targets")
         seq = cls.__new__(cls)
         seq.primitives, seq.segments = prims, segs
         seq.source = _fields.text(d.get("source", ""), where, "source", optional=True, empty=True) or ""
@@ -381,6 +423,7 @@ class PrimitiveSequence:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> PrimitiveSequence:
+        """Read ``pbd.primitives/1`` JSON (ModelFormatError naming the file and field when it is malformed)."""
         p = Path(path)
         d = read_json(p, "a primitive sequence (pbd.primitives/1) written by `pbd segment`")
         return cls.from_dict(d, where=str(p))

@@ -1,4 +1,4 @@
-"""``pbd targets`` (pbd.targets_commands): thin CLI over make_targets."""
+"""``pbd targets`` (pbd.targets.commands): thin CLI over make_targets."""
 
 from __future__ import annotations
 

@@ -122,6 +122,7 @@ def _execute(args: argparse.Namespace) -> int:
     layout = sequence.layout if sequence.layout is not None else matsuo_prism()
     fixture = args.fixture
     from pbd.robot.mug import is_glove_layout
+    from pbd.execution.schedule import TransitionTiming
     from pbd.targets.glove import glove_timing
 
     if is_glove_layout(layout):  # the mug of a glove demo stands free on its support by default
@@ -146,7 +147,7 @@ def _execute(args: argparse.Namespace) -> int:
         time_scale=args.time_scale,
         control_rate=args.control_rate,
         progress=not args.no_progress,
-        timing=glove_timing() if is_glove_layout(layout) else None,
+        timing=TransitionTiming(**glove_timing()) if is_glove_layout(layout) else None,
     )
     log.meta["primitives"] = str(args.primitives)
     logs.save(log, out, overwrite=args.force)

@@ -320,8 +320,11 @@ def _starts(
 def _equality_rows(
     gmat: NDArray[np.float64], w_s: NDArray[np.float64], m: int
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``G f = w`` as orthonormal rows of G's row space (SLSQP fails on dependent rows, e.g. two
-    antipodal contacts; the starts satisfy the dropped, dependent combinations already)."""
+    """``G f = w`` as orthonormal rows ``a_eq x = b_eq`` of G's row space.
+
+    SLSQP fails on dependent rows (e.g. two antipodal contacts); the starts satisfy the dropped,
+    dependent combinations already.
+    """
     if not gmat.shape[0]:
         return np.zeros((0, 3 * m)), np.zeros(0)
     u_g, s_g, vt_g = np.linalg.svd(gmat, full_matrices=False)
@@ -444,7 +447,9 @@ class CfiMatchProblem:
         """Feasible starts (M, 3) [N] (:func:`_starts`); InfeasibleTargetError when there is none."""
         rng = np.random.default_rng(seed)
         p, n, w, o = self.points, self.normals, self.wrench, self.origin
-        out = _starts(p, n, self.mu_c, w, o, self.f_min, self.f_max, self.level, n_starts, rng, self.facets, solver, self.free)
+        out = _starts(
+            p, n, self.mu_c, w, o, self.f_min, self.f_max, self.level, n_starts, rng, self.facets, solver, self.free
+        )
         if not out:
             raise InfeasibleTargetError(
                 f"{self.n_contacts} contacts cannot apply wrench {np.array2string(w, precision=4)} within friction "

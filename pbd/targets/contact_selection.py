@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -32,6 +32,10 @@ from numpy.typing import ArrayLike, NDArray
 from pbd.errors import InfeasibleTargetError, LayoutError
 from pbd.sensing.layout import SensorLayout
 from pbd.targets.cfi_matching import CfiMatch, match_cfi
+
+if TYPE_CHECKING:
+    from pbd.robot.grasp_posture import ContactSpec
+    from pbd.robot.hand_model import HandModel
 
 __all__ = [
     "ContactSet",
@@ -89,6 +93,7 @@ class ContactSet:
 
     @property
     def n_contacts(self) -> int:
+        """Number of fingertips M."""
         return len(self.fingertips)
 
     @property
@@ -161,7 +166,7 @@ def pad_neighbours(layout: SensorLayout, factor: float = 1.2) -> dict[str, tuple
     return {nm: tuple(layout.names[k] for k in np.flatnonzero(d[i] <= radius)) for i, nm in enumerate(layout.names)}
 
 
-def object_pose(hand: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def object_pose(hand: HandModel) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Object frame in the world from the robot config's scene: position (3,) [m], rotation (3, 3).
 
     URDF roll-pitch-yaw (``R = Rz(yaw) Ry(pitch) Rx(roll)``), as the scene builds it.
@@ -172,7 +177,7 @@ def object_pose(hand: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return np.asarray(cfg.object_pos, dtype=np.float64).copy(), np.asarray(pin.rpy.rpyToMatrix(cfg.object_rpy))
 
 
-def default_contact_set(hand: Any, layout: SensorLayout) -> ContactSet:
+def default_contact_set(hand: HandModel, layout: SensorLayout) -> ContactSet:
     """The robot's default assignment of fingertips (hand order) to pads of the object ``layout``.
 
     From :func:`pbd.robot.grasp_posture.default_prism_contacts` (the robot config's ``[grasp]
@@ -190,7 +195,7 @@ def default_contact_set(hand: Any, layout: SensorLayout) -> ContactSet:
     return ContactSet.from_pads(layout, tuple(hand.fingertips), [specs[f] for f in hand.fingers])
 
 
-def contact_specs(hand: Any, contacts: ContactSet) -> list[Any]:
+def contact_specs(hand: HandModel, contacts: ContactSet) -> list[ContactSpec]:
     """``pbd.robot`` ContactSpec list (finger name, pad) of the active contacts of a set on pads."""
     from pbd.robot.grasp_posture import ContactSpec
 
@@ -203,7 +208,7 @@ def contact_specs(hand: Any, contacts: ContactSet) -> list[Any]:
 
 
 def robot_reachability(
-    hand: Any, layout: SensorLayout
+    hand: HandModel, layout: SensorLayout
 ) -> tuple[Callable[[ContactSet], NDArray[np.float64] | None], Callable[[int, str], bool]]:
     """The two reachability tests of :func:`select_contacts` for a ``pbd.robot`` hand.
 
@@ -239,7 +244,7 @@ def robot_reachability(
 
 
 def joint_torques(
-    hand: Any, posture: ArrayLike, points: ArrayLike, forces: ArrayLike, active: ArrayLike | None = None
+    hand: HandModel, posture: ArrayLike, points: ArrayLike, forces: ArrayLike, active: ArrayLike | None = None
 ) -> NDArray[np.float64]:
     """Joint torques (n,) [N m] holding ``posture`` while the tips apply ``forces`` at ``points``.
 
@@ -265,7 +270,7 @@ def _within(bounds: tuple[NDArray[np.float64], ...], forces: NDArray[np.float64]
 
 
 def robot_torque_bounds(
-    hand: Any, layout: SensorLayout, share: float
+    hand: HandModel, layout: SensorLayout, share: float
 ) -> Callable[[ContactSet], tuple[NDArray[np.float64], ...] | None]:
     """Joint torque limits as linear force bounds, for :func:`select_contacts` (``force_bounds``).
 

@@ -17,11 +17,19 @@ the execution's transition timing.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pbd.errors import ConfigError
 from pbd.objects import ObjectShape, held_object_name, object_of_layout, sensor_mount
+from pbd.primitives import PrimitiveSequence
+from pbd.sensing.layout import SensorLayout
+from pbd.targets.force_targets import ForceTargets
+from pbd.targets.params import TargetParams
+
+if TYPE_CHECKING:
+    from pbd.robot.hand_model import HandModel
 
 __all__ = ["DemoSetup"]
 
@@ -35,7 +43,7 @@ class DemoSetup:
     shape: ObjectShape | None = None
 
     @classmethod
-    def of(cls, layout: Any, held: str | None = None) -> DemoSetup:
+    def of(cls, layout: SensorLayout, held: str | None = None) -> DemoSetup:
         """From a demo's layout; ``held`` names the object a glove held (None: the layout's, else "mug")."""
         mount = sensor_mount(layout)
         if mount == "hand":
@@ -56,6 +64,7 @@ class DemoSetup:
 
     @property
     def hand_mounted(self) -> bool:
+        """The sensors are on the hand (a glove), not on the object."""
         return self.mount == "hand"
 
     def fixture(self, fixture: str, pipeline_default: str) -> str:
@@ -66,19 +75,45 @@ class DemoSetup:
             return glove_fixture(fixture, pipeline_default)
         return fixture
 
-    def make_targets(self, sequence: Any, hand: Any, *, fixture: str, params: dict[str, Any] | None = None) -> Any:
-        """Force targets of ``sequence`` for ``hand``."""
+    def make_targets(
+        self,
+        sequence: PrimitiveSequence,
+        hand: HandModel,
+        *,
+        fixture: str,
+        params: TargetParams | Mapping[str, Any] | None = None,
+    ) -> ForceTargets:
+        """Force targets of ``sequence`` for ``hand``.
+
+        Parameters
+        ----------
+        sequence : PrimitiveSequence
+            The demo's primitives.
+        hand : HandModel
+            The robot.
+        fixture : str
+            How the scene holds the object: the targets leave it what it reacts (the hinge:
+            everything but the axial torque). A mapping's ``"fixture"`` key wins over it (as
+            before); a :class:`~pbd.targets.params.TargetParams` is made for this fixture.
+        params : TargetParams or mapping, optional
+            Target options (:func:`pbd.targets.make_targets`); on a glove demo they override the
+            glove's defaults (:func:`pbd.targets.glove.glove_targets`).
+        """
         if self.hand_mounted:  # the glove's region forces on the robot's force scale, on the held object
-            from pbd.targets.glove import glove_params, glove_targets
+            from pbd.targets.glove import glove_targets
 
-            return glove_targets(sequence, hand, **glove_params(params))
-        from pbd.targets import make_targets
+            return glove_targets(sequence, hand, params=params)
+        from pbd.targets.mapping import make_targets
 
-        # the targets leave to the fixture what it reacts (the hinge: everything but the axial torque)
-        return make_targets(sequence, hand, **{"fixture": fixture, **(params or {})})
+        if isinstance(params, TargetParams):
+            return make_targets(sequence, hand, params=params.replace(fixture=fixture))
+        return make_targets(sequence, hand, params={"fixture": fixture, **(params or {})})
 
-    def timing(self) -> Any:
-        """Transition timing of the execution (None: the executor's default)."""
+    def timing(self) -> dict[str, float] | None:
+        """Transition timing of the execution, as overrides of ``TransitionTiming``'s defaults (None: the executor's).
+
+        Hand-mounted sensors: :data:`pbd.targets.glove.GLOVE_TIMING`.
+        """
         if self.hand_mounted:
             from pbd.targets.glove import glove_timing
 

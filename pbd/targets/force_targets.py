@@ -32,11 +32,9 @@ from numpy.typing import ArrayLike, NDArray
 from pbd import _fields
 from pbd._io import atomic_write_json, read_json, to_jsonable
 from pbd.errors import ModelFormatError, shorten
-from pbd.primitives import PrimitiveSequence
+from pbd.primitives import TARGETS_SCHEMA, PrimitiveSequence, check_targets_document
 
 __all__ = ["TARGETS_SCHEMA", "ForceTargets", "PrimitiveTargets", "weight_wrench"]
-
-TARGETS_SCHEMA = "pbd.targets/1"
 
 
 def weight_wrench(mass: float, rotation: ArrayLike, gravity: float = 9.81) -> NDArray[np.float64]:
@@ -51,7 +49,6 @@ def weight_wrench(mass: float, rotation: ArrayLike, gravity: float = 9.81) -> ND
     return out
 
 
-_TARGETS_KEYS = {"schema", "robot", "object", "mu", "lam", "torque_origin", "params", "primitives"}
 _PRIMITIVE_TARGET_KEYS = {
     "primitive",
     "kind",
@@ -141,6 +138,7 @@ class PrimitiveTargets:
         return len(self.fingertips)
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (one entry of ``primitives`` in ``pbd.targets/1``)."""
         return {
             "primitive": int(self.primitive),
             "kind": self.kind,
@@ -162,6 +160,7 @@ class PrimitiveTargets:
 
     @classmethod
     def from_dict(cls, d: Any, where: str = "targets") -> PrimitiveTargets:
+        """From one entry of ``primitives`` (ModelFormatError naming ``where`` and the field)."""
         if not isinstance(d, dict) or "primitive" not in d:
             raise ModelFormatError(
                 f"{where}: expected an object with key 'primitive' (and fingertips, forces, ...), got {shorten(d)}"
@@ -266,9 +265,11 @@ class ForceTargets:
 
     @property
     def ids(self) -> list[int]:
+        """Primitive ids that have targets, ascending."""
         return sorted(self.primitives)
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (schema ``pbd.targets/1``)."""
         return {
             "schema": TARGETS_SCHEMA,
             "robot": self.robot,
@@ -282,28 +283,14 @@ class ForceTargets:
 
     @classmethod
     def from_dict(cls, d: Any, where: str = "targets") -> ForceTargets:
-        if not isinstance(d, dict):
-            raise ModelFormatError(f"{where}: expected a JSON object with schema {TARGETS_SCHEMA!r}, got {shorten(d)}")
-        if d.get("schema") != TARGETS_SCHEMA:
-            raise ModelFormatError(f"{where}: schema {shorten(d.get('schema'))} is not {TARGETS_SCHEMA!r}")
-        unknown = sorted(set(d) - _TARGETS_KEYS)
-        if unknown:
-            raise ModelFormatError(
-                f"{where}: unknown key(s) {shorten(unknown)}; valid keys are {sorted(_TARGETS_KEYS)}"
-            )
-        for key in ("robot", "object", "mu", "primitives"):
-            if key not in d:
-                raise ModelFormatError(f"{where}: missing key {key!r}")
-        if not isinstance(d["primitives"], list):
-            raise ModelFormatError(f"{where}: 'primitives' must be a list of per-primitive targets")
+        """From a ``pbd.targets/1`` document (ModelFormatError naming ``where`` and the field)."""
+        check_targets_document(d, where)
         prims: dict[int, PrimitiveTargets] = {}
         for i, p in enumerate(d["primitives"]):
             pt = PrimitiveTargets.from_dict(p, f"{where}: primitives[{i}]")
             if pt.primitive in prims:
                 raise ModelFormatError(f"{where}: primitives[{i}] repeats primitive id {pt.primitive}")
             prims[pt.primitive] = pt
-        if not prims:
-            raise ModelFormatError(f"{where}: 'primitives' is empty; expected the targets of each primitive")
         mu = float(_fields.number(d["mu"], where, "mu", positive=True) or 0.0)
         lam = _fields.number(d.get("lam"), where, "lam", optional=True, positive=True)
         robot = _fields.text(d["robot"], where, "robot")

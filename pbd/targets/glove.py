@@ -28,19 +28,29 @@ bisection uses the targets' own postures).
 from __future__ import annotations
 
 import dataclasses
-import inspect
-from typing import Any
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from pbd.errors import InfeasibleTargetError
 from pbd.primitives import PrimitiveSequence
+from pbd.sensing.layout import SensorLayout
+from pbd.targets.contact_selection import object_pose
+from pbd.targets.force_targets import ForceTargets
+from pbd.targets.params import GLOVE_PREGRASP_OFFSET, GLOVE_WRENCH, GloveTargetParams, TargetParams
+
+if TYPE_CHECKING:
+    from pbd.objects.cylinder import Cylinder
+    from pbd.robot.hand_model import HandModel
 
 __all__ = [
     "GLOVE_FIXTURE",
     "GLOVE_PREGRASP_OFFSET",
+    "GLOVE_TIMING",
     "GLOVE_WRENCH",
     "HUMAN_FORCE_SCALE_KEY",
+    "GloveTargetParams",
     "glove_fixture",
     "glove_params",
     "glove_targets",
@@ -53,16 +63,15 @@ HUMAN_FORCE_SCALE_KEY = "human_force_scale"
 
 GLOVE_FIXTURE = "free"
 """The mug is free on its support (:mod:`pbd.robot.mug`): what the grasp does not hold, falls back."""
-GLOVE_WRENCH = "zero"
-"""Default task wrench of the glove targets: balanced forces, the support carries the mug's weight
-(the mug is grasped where it stands). "weight" makes the grasp hold the mug off its support: at a
-human force scale of ~0.1-0.2 the weight then dominates the fingertip forces and distorts the
-primitive's pattern (docs/glove_execution.md gives the figures)."""
-GLOVE_PREGRASP_OFFSET = 0.008
-"""[m] Pre-grasp offset of the glove path's transitions (the executor's default is 15 mm): on the
-mug the fingers' middle and proximal phalanges come within a few millimetres of the wall when the
-tips back off 15 mm from a grasp posture that points the distal phalanges into the wall
-(measured with ``mj_geomDistance``), and the reorientation demo releases and regrasps in 0.5 s."""
+
+GLOVE_TIMING: Mapping[str, float] = {"pregrasp_offset": GLOVE_PREGRASP_OFFSET, "contact": 0.15, "ramp": 0.20}
+"""The glove path's transition timing, as overrides of the execution's defaults
+(``pbd.execution.schedule.TransitionTiming`` fields: pre-grasp offset [m], contact and force-ramp
+durations [s]). Keeps the short 0.15 s contact / 0.2 s ramp phases: the longer defaults are for the
+hinged prism (see ``TransitionTiming.contact``); on the free mug they lower the round trip (mug
+demo, tactile: 95.2 % -> 90.4 %) without improving the force error (0.47 % -> 0.19 %, both far
+below 2 %). The pre-grasp offset is :data:`GLOVE_PREGRASP_OFFSET`, the one the posture refinement
+keeps clear (:attr:`GloveTargetParams.pregrasp_offset`)."""
 
 
 def scaled_sequence(sequence: PrimitiveSequence, scale: float) -> PrimitiveSequence:
@@ -75,10 +84,8 @@ def scaled_sequence(sequence: PrimitiveSequence, scale: float) -> PrimitiveSeque
     return dataclasses.replace(sequence, primitives=prims)
 
 
-def torque_usage(targets: Any, hand: Any) -> float:
+def torque_usage(targets: ForceTargets, hand: HandModel) -> float:
     """Largest share of a joint's torque limit the targets need statically (see module docstring)."""
-    from pbd.targets.contact_selection import object_pose
-
     worst = 0.0
     lim = np.asarray(hand.torque_limit, dtype=np.float64)
     pos, rot = object_pose(hand)
@@ -97,19 +104,38 @@ def torque_usage(targets: Any, hand: Any) -> float:
     return worst
 
 
+def _auto_scale(
+    build: Callable[[float], ForceTargets], hand: HandModel, torque_share: float, iterations: int
+) -> tuple[float, ForceTargets]:
+    """The largest human force scale s <= 1 whose targets need at most ``torque_share`` (bisection)."""
+    best = build(1.0)
+    if torque_usage(best, hand) <= torque_share:
+        return 1.0, best
+    lo, hi, found = 0.0, 1.0, None
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        tg = build(mid)
+        if torque_usage(tg, hand) <= torque_share:
+            lo, found = mid, tg
+        else:
+            hi = mid
+    if found is None:
+        raise InfeasibleTargetError(
+            f"robot {hand.name!r}: even a human force scale of {hi:.2g} needs more than "
+            f"{torque_share:.0%} of the joint torque limits to hold the mug; give force_scale= "
+            "explicitly, a lighter mug, or a larger torque_share"
+        )
+    return lo, found
+
+
 def glove_targets(
     sequence: PrimitiveSequence,
-    hand: Any,
+    hand: HandModel,
     *,
-    cylinder: Any = None,
-    force_scale: float | str = "auto",
-    torque_share: float = 0.5,
-    iterations: int = 14,
-    clearance: float = 0.003,
-    pregrasp_offset: float = GLOVE_PREGRASP_OFFSET,
-    pointing_weight: float = 1.0,
-    **make_targets_kw: Any,
-) -> Any:
+    cylinder: Cylinder | None = None,
+    params: GloveTargetParams | TargetParams | Mapping[str, Any] | None = None,
+    **overrides: Any,
+) -> ForceTargets:
     """Tactile force targets of ``sequence`` for ``hand``, scaled to what the hand can do.
 
     Parameters
@@ -117,23 +143,18 @@ def glove_targets(
     sequence : PrimitiveSequence
         Tactile primitives (``region_means``), as fitted on the demo.
     hand : HandModel
-    cylinder : pbd.targets.tactile.Cylinder, optional
+        The robot.
+    cylinder : pbd.objects.Cylinder, optional
         The mug (default :data:`pbd.robot.mug.MUG`).
-    force_scale : float or "auto"
-        Human force scale ``s`` in (0, 1] (module docstring).
-    torque_share : float
-        With "auto": largest static share of a joint's torque limit the targets may need.
-    iterations : int
-        Bisection steps of "auto".
-    clearance : float
-        [m] Refine the grasp postures so that the fingers' other links keep this distance from the
-        mug where they can (:func:`pbd.robot.mug_posture.clearance_posture`); 0 keeps the targets'
-        postures (fingertip IK only).
-    pregrasp_offset : float
-        [m] The clearance also holds at the pre-grasp posture, tips this far off the mug (the
-        execution's ``TransitionTiming.pregrasp_offset``).
-    **make_targets_kw
-        Passed to :func:`pbd.targets.make_targets` (e.g. ``mu``, ``wrench``, ``f_min``).
+    params : GloveTargetParams, TargetParams or mapping, optional
+        The options (:class:`~pbd.targets.params.GloveTargetParams`: the human ``force_scale``
+        ("auto" or a number, module docstring), the ``torque_share`` of "auto", its bisection
+        ``iterations``, the posture refinement's ``clearance``, ``pregrasp_offset`` and
+        ``pointing_weight``, and every option of :func:`pbd.targets.make_targets`, e.g. ``mu``,
+        ``wrench``, ``f_min``); a mapping or a plain TargetParams overrides the glove's defaults
+        (:meth:`GloveTargetParams.from_target_params`).
+    **overrides
+        Fields given one by one; they override ``params``.
 
     Returns
     -------
@@ -142,44 +163,26 @@ def glove_targets(
         ``extra["human_force_scale"]`` = s, ``extra["torque_usage"]``.
     """
     from pbd.robot.mug import MUG
-    from pbd.targets import make_targets
+    from pbd.targets.mapping import make_targets
 
+    gp = GloveTargetParams.from_target_params(params)
+    if overrides:
+        gp = gp.replace(**overrides)
     cyl = cylinder if cylinder is not None else MUG.cylinder()
-    if "fit_to_hand" in inspect.signature(make_targets).parameters:
-        # one scale for the whole demo (here), not one per primitive: the primitives keep their
-        # relative intensities, which the classifier needs to tell e.g. P1 from P5
-        make_targets_kw.setdefault("fit_to_hand", None)
+    # make_targets' own options; torque_share is the glove's ("auto"), its re-matching keeps its default
+    options = TargetParams(**{k: v for k, v in gp.target_options().items() if k != "torque_share"})
 
-    def build(s: float) -> Any:
-        return make_targets(scaled_sequence(sequence, s), hand, cylinder=cyl, **make_targets_kw)
+    def build(s: float) -> ForceTargets:
+        return make_targets(scaled_sequence(sequence, s), hand, params=options, cylinder=cyl)
 
-    if force_scale == "auto":
-        best = build(1.0)
-        if torque_usage(best, hand) <= torque_share:
-            scale = 1.0
-        else:
-            lo, hi, best = 0.0, 1.0, None
-            for _ in range(iterations):
-                mid = 0.5 * (lo + hi)
-                tg = build(mid)
-                if torque_usage(tg, hand) <= torque_share:
-                    lo, best = mid, tg
-                else:
-                    hi = mid
-            if best is None:
-                raise InfeasibleTargetError(
-                    f"robot {hand.name!r}: even a human force scale of {hi:.2g} needs more than "
-                    f"{torque_share:.0%} of the joint torque limits to hold the mug; give force_scale= "
-                    "explicitly, a lighter mug, or a larger torque_share"
-                )
-            scale = lo
+    share = float(gp.torque_share if gp.torque_share is not None else 0.0)
+    if gp.force_scale == "auto":
+        scale, best = _auto_scale(build, hand, share, gp.iterations)
     else:
-        scale = float(force_scale)
-        if not (0.0 < scale <= 1.0e3):
-            raise InfeasibleTargetError(f"force_scale must be a positive number, got {force_scale!r}")
+        scale = float(gp.force_scale)
         best = build(scale)
-    if clearance > 0 or pointing_weight > 0:
-        _refine_postures(best, hand, sequence.layout, clearance, pregrasp_offset, pointing_weight)
+    if gp.clearance > 0 or gp.pointing_weight > 0:
+        _refine_postures(best, hand, sequence.layout, gp.clearance, gp.pregrasp_offset, gp.pointing_weight)
     usage = torque_usage(best, hand)
     for pid in best.ids:
         pt = best.for_primitive(pid)
@@ -188,15 +191,18 @@ def glove_targets(
             pt.extra["torque_usage"] = usage
     best.params = dict(best.params)
     best.params[HUMAN_FORCE_SCALE_KEY] = scale
-    best.params["torque_share"] = torque_share
+    best.params["torque_share"] = share
     return best
 
 
-def glove_params(targets_params: dict[str, Any] | None) -> dict[str, Any]:
-    """Keyword arguments of :func:`glove_targets` from a pipeline's ``targets_params`` (defaults filled in)."""
-    params = {"wrench": GLOVE_WRENCH}
-    params.update(targets_params or {})
-    return params
+def glove_params(targets_params: TargetParams | Mapping[str, Any] | None) -> dict[str, Any]:
+    """Keyword arguments of :func:`glove_targets` from a pipeline's ``targets_params``.
+
+    The options the caller set (checked against :class:`~pbd.targets.params.GloveTargetParams`,
+    whose fields hold the glove's defaults); ``glove_targets(seq, hand, **glove_params(p))`` equals
+    ``glove_targets(seq, hand, params=p)``.
+    """
+    return GloveTargetParams.overrides_of(targets_params)
 
 
 def glove_fixture(fixture: str, pipeline_default: str) -> str:
@@ -205,16 +211,22 @@ def glove_fixture(fixture: str, pipeline_default: str) -> str:
 
 
 def _refine_postures(
-    targets: Any, hand: Any, layout: Any, clearance: float, pregrasp_offset: float, pointing_weight: float
+    targets: ForceTargets,
+    hand: HandModel,
+    layout: SensorLayout | None,
+    clearance: float,
+    pregrasp_offset: float,
+    pointing_weight: float,
 ) -> None:
     """Replace the tactile primitives' postures by :func:`clearance_posture` refinements (in place)."""
     from pbd.robot.mug import is_glove_layout
     from pbd.robot.mug_posture import clearance_posture
     from pbd.robot.scene import build_scene
     from pbd.sensing import tekscan_grip_glove
-    from pbd.targets.contact_selection import object_pose
 
-    scene = build_scene(hand, layout if is_glove_layout(layout) else tekscan_grip_glove(), fixture="fixed")
+    scene = build_scene(
+        hand, layout if layout is not None and is_glove_layout(layout) else tekscan_grip_glove(), fixture="fixed"
+    )
     pos, rot = object_pose(hand)
     for pid in targets.ids:
         pt = targets.for_primitive(pid)
@@ -238,13 +250,9 @@ def _refine_postures(
         pt.extra["link_clearance_m"] = dmin if np.isfinite(dmin) else None
 
 
-def glove_timing() -> Any:
-    """Transition timing of the glove path: :class:`TransitionTiming` with :data:`GLOVE_PREGRASP_OFFSET`.
+def glove_timing() -> dict[str, float]:
+    """Transition timing of the glove path, as overrides of the execution's ``TransitionTiming`` (:data:`GLOVE_TIMING`).
 
-    Keeps the short 0.15 s contact / 0.2 s ramp phases: the longer defaults are for the hinged prism
-    (see ``TransitionTiming.contact``); on the free mug they lower the round trip (mug demo, tactile:
-    95.2 % -> 90.4 %) without improving the force error (0.47 % -> 0.19 %, both far below 2 %).
+    ``TransitionTiming(**glove_timing())`` (``pbd.execution.schedule``) is the timing the glove path executes with.
     """
-    from pbd.execution.schedule import TransitionTiming
-
-    return TransitionTiming(pregrasp_offset=GLOVE_PREGRASP_OFFSET, contact=0.15, ramp=0.20)
+    return dict(GLOVE_TIMING)

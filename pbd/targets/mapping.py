@@ -103,9 +103,7 @@ class _Matcher:
     origin: NDArray[np.float64]
     options: dict[str, Any]
 
-    def match(
-        self, cs: ContactSet, s_f: NDArray[np.float64], s_t: NDArray[np.float64], **changes: Any
-    ) -> CfiMatch:
+    def match(self, cs: ContactSet, s_f: NDArray[np.float64], s_t: NDArray[np.float64], **changes: Any) -> CfiMatch:
         """:func:`match_cfi` on the active contacts of ``cs`` (``changes`` override the options)."""
         act = cs.active_index
         return match_cfi(
@@ -123,8 +121,10 @@ class _Matcher:
 
 @dataclass(frozen=True)
 class _Setting:
-    """What every primitive of a sequence shares: the object, its default contacts, the task wrench,
-    the reachability tests of the hand and the matcher."""
+    """What every primitive of a sequence shares.
+
+    The object, its default contacts, the task wrench, the reachability tests of the hand and the matcher.
+    """
 
     layout: SensorLayout
     on_prism: bool
@@ -225,8 +225,10 @@ def _tactile_scale(
     params: TargetParams,
     cylinder: Cylinder | None,
 ) -> float:
-    """One factor on the glove's forces for the whole demonstration (the primitives keep their relative
-    intensities): the smallest :func:`tactile_capacity_scale` of its tactile primitives; 1 without ``fit_to_hand``.
+    """One factor on the glove's forces for the whole demonstration (1 without ``fit_to_hand``).
+
+    The smallest :func:`tactile_capacity_scale` of its tactile primitives: the primitives keep
+    their relative intensities.
     """
     kinds = {p.kind for p in sequence.primitives}
     if params.fit_to_hand is None or "tactile" not in kinds or setting.on_prism:
@@ -354,8 +356,10 @@ def _share_contacts(chosen: dict[int, _Choice], setting: _Setting, search_starts
 
 
 def _torque_bounds(hand: HandModel, posture: NDArray[np.float64], cs: ContactSet, share: float) -> Bounds:
-    """Linear bounds ``lower ≤ A f ≤ upper`` on the active forces (object frame) that keep the
-    static joint torques ``g + Σ J_jᵀ R f_j`` within ``share`` of the torque limits at ``posture``.
+    """Linear bounds ``lower ≤ A f ≤ upper`` on the active forces (object frame) within the joint torques.
+
+    They keep the static joint torques ``g + Σ J_jᵀ R f_j`` within ``share`` of the torque limits
+    at ``posture``.
     """
     pos, rot = object_pose(hand)
     act = cs.active_index
@@ -468,7 +472,7 @@ def make_targets(
     InfeasibleTargetError
         A primitive's targets cannot apply the task wrench within the friction cones and bounds.
     """
-    tp = TargetParams.from_mapping(params, where="make_targets params")
+    tp = params if isinstance(params, TargetParams) else TargetParams.from_mapping(params, where="make_targets params")
     if overrides:
         tp = tp.replace(**overrides)
     if isinstance(hand, str):

@@ -245,8 +245,9 @@ class TargetParams(Params):
 
 @dataclass(frozen=True)
 class GloveTargetParams(TargetParams):
-    """Options of the glove path (:func:`pbd.targets.glove.glove_targets`): :class:`TargetParams` with
-    the held mug's defaults, and the human force scale.
+    """Options of the glove path (:func:`pbd.targets.glove.glove_targets`).
+
+    :class:`TargetParams` with the held mug's defaults, and the human force scale.
 
     Attributes
     ----------
@@ -287,27 +288,38 @@ class GloveTargetParams(TargetParams):
             raise ConfigError("GloveTargetParams.torque_share must be > 0 and <= 1, got None")
         if self.force_scale != "auto":
             if isinstance(self.force_scale, str):
-                raise ConfigError(f"GloveTargetParams.force_scale must be 'auto' or a number, got {shorten(self.force_scale)}")
+                raise ConfigError(
+                    f"GloveTargetParams.force_scale must be 'auto' or a number, got {shorten(self.force_scale)}"
+                )
             check_number(self, "force_scale", low=0.0, low_open=True, high=1.0e3)
         check_number(self, "iterations", low=1, integer=True)
         for key in ("clearance", "pregrasp_offset", "pointing_weight"):
             check_number(self, key, low=0.0)
 
     @classmethod
-    def from_target_params(cls, params: TargetParams | Mapping[str, Any] | None) -> GloveTargetParams:
-        """The glove's parameters from what a caller gave for the targets.
+    def overrides_of(cls, params: TargetParams | Mapping[str, Any] | None) -> dict[str, Any]:
+        """The options ``params`` sets for the glove path (keyword arguments; the rest keep the glove's defaults).
 
-        A mapping (or None) overrides the glove's defaults; a :class:`GloveTargetParams` is used as
-        it is; a plain :class:`TargetParams` contributes the values it sets differently from its own
-        defaults (its defaults are the prism's, not the glove's).
+        A mapping's keys (checked: an unknown key or a bad value is a :class:`~pbd.errors.ConfigError`);
+        every field of a :class:`GloveTargetParams`; the fields a plain :class:`TargetParams` sets
+        differently from its own defaults (those are the prism's, not the glove's).
         """
+        if params is None:
+            return {}
         if isinstance(params, GloveTargetParams):
-            return params
+            return params.as_dict()
         if isinstance(params, TargetParams):
             base = TargetParams()
-            changed = {k: v for k, v in params.target_options().items() if v != getattr(base, k)}
-            return cls(**changed)
-        return cls.from_mapping(params, where="glove target parameters")
+            return {k: v for k, v in params.target_options().items() if v != getattr(base, k)}
+        cls.from_mapping(params, where="glove target parameters")
+        return dict(params)
+
+    @classmethod
+    def from_target_params(cls, params: TargetParams | Mapping[str, Any] | None) -> GloveTargetParams:
+        """The glove's parameters from what a caller gave for the targets (:meth:`overrides_of`)."""
+        if isinstance(params, GloveTargetParams):
+            return params
+        return cls(**cls.overrides_of(params))
 
 
 def _wrench_value(value: Any, label: str) -> str | tuple[float, ...]:

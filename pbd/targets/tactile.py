@@ -33,7 +33,7 @@ A tactile primitive says which hand regions press and how hard (``region_levels`
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -46,6 +46,9 @@ from pbd.targets.cfi_matching import TargetsInputError, cfi_relative_error, cont
 from pbd.targets.contact_selection import ContactSet, joint_torques, object_pose
 from pbd.targets.force_targets import PrimitiveTargets, weight_wrench
 from pbd.targets.params import REGION_FORCES
+
+if TYPE_CHECKING:
+    from pbd.robot.hand_model import HandModel
 
 __all__ = [
     "ACTIVE_LEVELS",
@@ -62,7 +65,7 @@ ACTIVE_LEVELS = ("LowActive", "HighActive")
 """Activation levels that make a region (and its finger) active (Faria: NotActive is [0, 10])."""
 
 
-def region_fingers(hand: Any) -> dict[str, int | None]:
+def region_fingers(hand: HandModel) -> dict[str, int | None]:
     """Glove region -> fingertip index (None: palm / no finger) through ``hand.regions``."""
     from pbd.sensing.regions import RegionMap
 
@@ -105,7 +108,7 @@ def region_gains(layout: SensorLayout, region_force: str = "mean") -> tuple[dict
 
 
 def fingertip_region_forces(
-    primitive: Primitive, layout: SensorLayout, hand: Any, region_force: str = "mean"
+    primitive: Primitive, layout: SensorLayout, hand: HandModel, region_force: str = "mean"
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], dict[str, Any]]:
     """Normal force (M,) [N] and activity (M,) of each fingertip from a tactile primitive.
 
@@ -156,7 +159,9 @@ def cylinder_contacts(cylinder: Cylinder, prism_contacts: ContactSet) -> Contact
     return ContactSet(prism_contacts.fingertips, (None,) * len(z), points, normals)
 
 
-def _cylinder_posture(hand: Any, contacts: ContactSet, active: NDArray[np.bool_]) -> tuple[NDArray[np.float64], float]:
+def _cylinder_posture(
+    hand: HandModel, contacts: ContactSet, active: NDArray[np.bool_]
+) -> tuple[NDArray[np.float64], float]:
     """Fingertip IK (Pinocchio) putting the active tips on the cylinder contacts; others open."""
     from pbd.robot.grasp_posture import solve_fingertip_ik
 
@@ -173,7 +178,7 @@ def _cylinder_posture(hand: Any, contacts: ContactSet, active: NDArray[np.bool_]
 
 
 def _capacity_scale(
-    hand: Any,
+    hand: HandModel,
     posture: NDArray[np.float64],
     contacts: ContactSet,
     forces: NDArray[np.float64],
@@ -192,15 +197,16 @@ def _capacity_scale(
 def tactile_capacity_scale(
     primitive: Primitive,
     layout: SensorLayout,
-    hand: Any,
+    hand: HandModel,
     prism_contacts: ContactSet,
     *,
     cylinder: Cylinder | None = None,
     region_force: str = "total",
     share: float = 0.8,
 ) -> float:
-    """Largest factor s ≤ 1 on the glove's forces of ``primitive`` that the hand holds within
-    ``share`` of its joint torque limits at the primitive's posture (before balancing).
+    """Largest factor s ≤ 1 on the glove's forces of ``primitive`` that the hand holds.
+
+    Within ``share`` of its joint torque limits at the primitive's posture (before balancing).
     """
     cyl = cylinder or Cylinder.from_object(layout.object)
     mags, active, _ = fingertip_region_forces(primitive, layout, hand, region_force)
@@ -214,7 +220,7 @@ def tactile_capacity_scale(
 def tactile_targets(
     primitive: Primitive,
     layout: SensorLayout,
-    hand: Any,
+    hand: HandModel,
     prism_contacts: ContactSet,
     *,
     mu: float,

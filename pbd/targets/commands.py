@@ -3,17 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import math
-from typing import Any
 
 from pbd._command_io import ROBOT, command_io
 from pbd.cli_args import integer, number, number_list, seed
 from pbd.errors import ConfigError, shorten
+from pbd.primitives import PrimitiveSequence
+from pbd.targets.force_targets import ForceTargets
+from pbd.targets.params import TargetParams
 
 __all__ = ["register", "run_targets"]
 
 
-def register(sub: Any) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``targets`` subcommand to ``sub`` (argparse subparsers)."""
     p = sub.add_parser(
         "targets",
@@ -79,9 +80,10 @@ _WRENCH = number_list(6, names="fx,fy,fz,tx,ty,tz in N and N m", words=("weight"
 """``--wrench``: 'weight', 'zero' or 6 comma-separated finite numbers."""
 
 
-def _wrench(value: str | list[float]) -> str | list[float]:
-    """The parsed ``--wrench`` (already a list or a word), or a default word parsed the same way."""
-    return value if isinstance(value, list) else _WRENCH(value)
+def _wrench(value: str | list[float]) -> str | tuple[float, ...]:
+    """The parsed ``--wrench`` (a word, or 6 numbers as a tuple), or a default word parsed the same way."""
+    parsed = value if isinstance(value, list) else _WRENCH(value)
+    return parsed if isinstance(parsed, str) else tuple(parsed)
 
 
 def _human_force_scale(text: str) -> str | float:
@@ -95,24 +97,13 @@ def _human_force_scale(text: str) -> str | float:
 
 
 def run_targets(args: argparse.Namespace) -> int:
+    """``pbd targets``: targets of the sequence for the robot, printed and written (exit status)."""
     from pbd._io import check_output_path
-    from pbd.primitives import PrimitiveSequence
     from pbd.robot import load_hand
     from pbd.robot.mug import is_glove_layout
-    from pbd.targets import make_targets
-    from pbd.targets.glove import GLOVE_FIXTURE, GLOVE_WRENCH, glove_params, glove_targets
+    from pbd.targets.glove import GLOVE_FIXTURE, GLOVE_WRENCH, glove_targets
+    from pbd.targets.mapping import make_targets
 
-    for option, value, ok in (
-        ("--mu", args.mu, math.isfinite(args.mu) and args.mu > 0),
-        ("--friction-margin", args.friction_margin, 0 < args.friction_margin <= 1),
-        ("--f-min", args.f_min, math.isfinite(args.f_min) and args.f_min >= 0),
-        ("--max-steps", args.max_steps, args.max_steps >= 0),
-    ):
-        if not ok:
-            valid = {"--friction-margin": "a number in (0, 1]", "--mu": "a positive number"}.get(
-                option, "a number >= 0"
-            )
-            raise ConfigError(f"{option} must be {valid}, got {value!r}")
     if not args.output and not args.embed:
         raise ConfigError("pbd targets: give -o/--output and/or --embed PATH (where to write the targets)")
     for out in (args.output, args.embed):
@@ -122,14 +113,11 @@ def run_targets(args: argparse.Namespace) -> int:
     hand = load_hand(args.robot)
     if seq.layout is not None and is_glove_layout(seq.layout):
         # the same targets as `pbd run` / `pbd execute` make for a glove demo (human forces scaled to the hand)
-        scale = args.human_force_scale
-        kw = glove_params({"wrench": _wrench(args.wrench or GLOVE_WRENCH), "mu": args.mu})
-        targets = glove_targets(seq, hand, force_scale=scale, **kw)
+        glove = {"wrench": _wrench(args.wrench or GLOVE_WRENCH), "mu": args.mu, "force_scale": args.human_force_scale}
+        targets = glove_targets(seq, hand, params=glove)
         _print_and_write(args, seq, targets, fixture=GLOVE_FIXTURE)
         return 0
-    targets = make_targets(
-        seq,
-        hand,
+    params = TargetParams(
         mu=args.mu,
         wrench=_wrench(args.wrench or "weight"),
         fixture=args.fixture,
@@ -143,11 +131,13 @@ def run_targets(args: argparse.Namespace) -> int:
         max_steps=args.max_steps,
         seed=args.seed,
     )
+    targets = make_targets(seq, hand, params=params)
     _print_and_write(args, seq, targets, fixture=args.fixture)
     return 0
 
 
-def _print_and_write(args: argparse.Namespace, seq: Any, targets: Any, *, fixture: str) -> None:
+def _print_and_write(args: argparse.Namespace, seq: PrimitiveSequence, targets: ForceTargets, *, fixture: str) -> None:
+    """Print the targets' table; write them (``-o``) and the sequence with them embedded (``--embed``)."""
     print(f"robot {targets.robot}, object {targets.object}, mu {targets.mu:g}, fixture {fixture}")
     print(f"{'id':>3} {'kind':<10} {'pads':<28} {'CFI target':<34} {'CFI achieved':<34} {'rel.err':>7}")
     for pid in targets.ids:
