@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pbd import _fields
 from pbd._io import atomic_write_json, read_json, to_jsonable
-from pbd.errors import ModelFormatError, shorten
+from pbd.errors import ModelFormatError, shorten, unknown_choice
 from pbd.sensing.layout import SensorLayout
 
 __all__ = [
@@ -92,7 +92,7 @@ def check_targets_document(d: Any, where: str = "targets") -> None:
         raise ModelFormatError(f"{where}: schema {shorten(d.get('schema'))} is not {TARGETS_SCHEMA!r}")
     unknown = sorted(set(d) - TARGETS_KEYS)
     if unknown:
-        raise ModelFormatError(f"{where}: unknown key(s) {shorten(unknown)}; valid keys are {sorted(TARGETS_KEYS)}")
+        raise ModelFormatError(unknown_choice("key", unknown, sorted(TARGETS_KEYS), where=where))
     for key in ("robot", "object", "mu", "primitives"):
         if key not in d:
             raise ModelFormatError(f"{where}: missing key {key!r}")
@@ -185,12 +185,10 @@ class Primitive:
             raise ModelFormatError(f"{where}: a primitive is an object with at least 'id' and 'kind', got {shorten(d)}")
         unknown = sorted(set(d) - _PRIMITIVE_KEYS)
         if unknown:
-            raise ModelFormatError(
-                f"{where}: unknown key(s) {shorten(unknown)}; valid keys are {sorted(_PRIMITIVE_KEYS)}"
-            )
+            raise ModelFormatError(unknown_choice("key", unknown, sorted(_PRIMITIVE_KEYS), where=where))
         pid = _fields.integer(d["id"], where, "id")
         if d["kind"] not in _KINDS:
-            raise ModelFormatError(f"{where}: kind {shorten(d['kind'])} is not one of {list(_KINDS)}")
+            raise ModelFormatError(unknown_choice("kind", d["kind"], _KINDS, where=where))
         arrays = {key: _fields.array(d.get(key), where, key, shape, optional=True) for key, shape in _PRIMITIVE_ARRAYS}
         if arrays["cfi_std"] is not None and np.any(arrays["cfi_std"] < 0):
             raise ModelFormatError(f"{where}: cfi_std: expected standard deviations >= 0, got {shorten(d['cfi_std'])}")
@@ -372,9 +370,7 @@ class PrimitiveSequence:
             raise ModelFormatError(f"{where}: schema {shorten(d.get('schema'))} is not {PRIMITIVES_SCHEMA!r}")
         unknown = sorted(set(d) - _SEQUENCE_KEYS)
         if unknown:
-            raise ModelFormatError(
-                f"{where}: unknown key(s) {shorten(unknown)}; valid keys are {sorted(_SEQUENCE_KEYS)}"
-            )
+            raise ModelFormatError(unknown_choice("key", unknown, sorted(_SEQUENCE_KEYS), where=where))
         for key in ("primitives", "segments"):
             if key not in d:
                 raise ModelFormatError(f"{where}: missing list {key!r}")
@@ -402,7 +398,7 @@ class PrimitiveSequence:
                     )
         method = d.get("method", "")
         if method not in _METHODS:
-            raise ModelFormatError(f"{where}: method {shorten(method)} is not one of {list(_METHODS)}")
+            raise ModelFormatError(unknown_choice("method", method, _METHODS, where=where))
         rate = _fields.number(d.get("rate"), where, "rate", optional=True, positive=True)
         targets = d.get("targets")
         if targets is not None:

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pbd.errors import InfeasibleTargetError, LayoutError
 from pbd.sensing.layout import SensorLayout
-from pbd.targets.cfi_matching import CfiMatch, match_cfi
+from pbd.targets.cfi_matching import CfiMatch, TargetsInputError, match_cfi
 
 if TYPE_CHECKING:
     from pbd.robot.grasp_posture import ContactSpec
@@ -85,10 +85,10 @@ class ContactSet:
         object.__setattr__(self, "fingertips", tuple(self.fingertips))
         object.__setattr__(self, "sensors", tuple(self.sensors))
         if len(self.sensors) != m:
-            raise ValueError(f"ContactSet: {len(self.sensors)} sensors for {m} fingertips")
+            raise TargetsInputError(f"ContactSet: {len(self.sensors)} sensors for {m} fingertips")
         active = tuple(bool(a) for a in self.active) if len(self.active) else (True,) * m
         if len(active) != m:
-            raise ValueError(f"ContactSet: {len(active)} active flags for {m} fingertips")
+            raise TargetsInputError(f"ContactSet: {len(active)} active flags for {m} fingertips")
         object.__setattr__(self, "active", active)
 
     @property

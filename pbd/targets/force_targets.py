@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pbd import _fields
 from pbd._io import atomic_write_json, read_json, to_jsonable
-from pbd.errors import ModelFormatError, shorten
+from pbd.errors import ModelFormatError, shorten, unknown_choice
 from pbd.primitives import TARGETS_SCHEMA, PrimitiveSequence, check_targets_document
 
 __all__ = ["TARGETS_SCHEMA", "ForceTargets", "PrimitiveTargets", "weight_wrench"]
@@ -168,12 +168,14 @@ class PrimitiveTargets:
         unknown = sorted(set(d) - _PRIMITIVE_TARGET_KEYS)
         if unknown:
             raise ModelFormatError(
-                f"{where}: unknown key(s) {shorten(unknown)}; valid keys are {sorted(_PRIMITIVE_TARGET_KEYS)}"
+                unknown_choice(
+                    "key", unknown if len(unknown) > 1 else unknown[0], sorted(_PRIMITIVE_TARGET_KEYS), where=where
+                )
             )
         pid = _fields.integer(d["primitive"], where, "primitive")
         kind = d.get("kind", "contact")
         if kind not in ("noncontact", "contact", "tactile"):
-            raise ModelFormatError(f"{where}: kind {shorten(kind)} is not one of ['noncontact', 'contact', 'tactile']")
+            raise ModelFormatError(unknown_choice("kind", kind, ("noncontact", "contact", "tactile"), where=where))
         tips = d.get("fingertips")
         if not isinstance(tips, list) or not tips or not all(isinstance(t, str) for t in tips):
             raise ModelFormatError(f"{where}: 'fingertips' must be a non-empty list of names")
