@@ -1,22 +1,28 @@
 """Force targets: primitives -> per-fingertip contact forces for one robot and object.
 
+* :class:`TargetParams` — the options of :func:`make_targets` (validated, one default each);
+  :class:`GloveTargetParams` those of the glove path (:mod:`pbd.targets.glove`).
 * :func:`match_cfi` — forces at M robot contacts whose contact force index reproduces target
-  second moments (Matsuo 2009's CFI), under G f = w, friction cones and normal-force bounds.
+  second moments (Matsuo 2009's CFI), under G f = w, friction cones and normal-force bounds
+  (:func:`build_cfi_match` builds a :class:`CfiMatchProblem`, :func:`solve_cfi_match` solves it).
 * :func:`select_contacts` — which pad each fingertip presses, chosen so the CFI is reachable.
 * :func:`tactile_targets` — tactile (glove) primitives -> normal forces at the active fingertips.
 * :func:`make_targets` — a whole :class:`pbd.primitives.PrimitiveSequence` -> :class:`ForceTargets`
   (JSON ``pbd.targets/1``, also embedded in the sequence).
 
-A package rather than one module: four concepts (matching, contact selection, tactile mapping,
-the targets file, plus make_targets) with ~2200 lines in all.
+A package rather than one module: one concept per file (options, matching, contact selection,
+tactile mapping, the targets file, make_targets, the glove path, the demo's set-up, the CLI).
 """
 
 from pbd.targets.cfi_matching import (
     CfiMatch,
+    CfiMatchProblem,
+    build_cfi_match,
     cfi_from_moments,
     cfi_relative_error,
     contact_cfi,
     match_cfi,
+    solve_cfi_match,
     target_moments,
 )
 from pbd.targets.contact_selection import (
@@ -31,16 +37,21 @@ from pbd.targets.contact_selection import (
 )
 from pbd.targets.force_targets import TARGETS_SCHEMA, ForceTargets, PrimitiveTargets, weight_wrench
 from pbd.targets.mapping import make_targets, task_wrench
+from pbd.targets.params import GloveTargetParams, TargetParams
 from pbd.targets.tactile import Cylinder, tactile_targets
 
 __all__ = [
     "TARGETS_SCHEMA",
     "CfiMatch",
+    "CfiMatchProblem",
     "ContactSet",
     "Cylinder",
     "ForceTargets",
+    "GloveTargetParams",
     "PrimitiveTargets",
     "Selection",
+    "TargetParams",
+    "build_cfi_match",
     "cfi_from_moments",
     "cfi_relative_error",
     "contact_cfi",
@@ -52,6 +63,7 @@ __all__ = [
     "pad_neighbours",
     "robot_reachability",
     "select_contacts",
+    "solve_cfi_match",
     "tactile_targets",
     "target_moments",
     "task_wrench",

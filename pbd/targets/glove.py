@@ -38,6 +38,7 @@ from pbd.primitives import PrimitiveSequence
 from pbd.sensing.layout import SensorLayout
 from pbd.targets.contact_selection import object_pose
 from pbd.targets.force_targets import ForceTargets
+from pbd.targets.mapping import make_targets
 from pbd.targets.params import GLOVE_PREGRASP_OFFSET, GLOVE_WRENCH, GloveTargetParams, TargetParams
 
 if TYPE_CHECKING:
@@ -163,7 +164,6 @@ def glove_targets(
         ``extra["human_force_scale"]`` = s, ``extra["torque_usage"]``.
     """
     from pbd.robot.mug import MUG
-    from pbd.targets.mapping import make_targets
 
     gp = GloveTargetParams.from_target_params(params)
     if overrides:
