@@ -14,31 +14,36 @@ A package rather than one module: one concept per file (options, matching, conta
 tactile mapping, the targets file, make_targets, the glove path, the demo's set-up, the CLI).
 """
 
-from pbd.targets.cfi_matching import (
-    CfiMatch,
-    CfiMatchProblem,
-    build_cfi_match,
-    cfi_from_moments,
-    cfi_relative_error,
-    contact_cfi,
-    match_cfi,
-    solve_cfi_match,
-    target_moments,
-)
-from pbd.targets.contact_selection import (
-    ContactSet,
-    Selection,
-    default_contact_set,
-    joint_torques,
-    object_pose,
-    pad_neighbours,
-    robot_reachability,
-    select_contacts,
-)
-from pbd.targets.force_targets import TARGETS_SCHEMA, ForceTargets, PrimitiveTargets, weight_wrench
-from pbd.targets.mapping import make_targets, task_wrench
-from pbd.targets.params import GloveTargetParams, TargetParams
-from pbd.targets.tactile import Cylinder, tactile_targets
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from pbd.targets.cfi_matching import (
+        CfiMatch,
+        CfiMatchProblem,
+        build_cfi_match,
+        cfi_from_moments,
+        cfi_relative_error,
+        contact_cfi,
+        match_cfi,
+        solve_cfi_match,
+        target_moments,
+    )
+    from pbd.targets.contact_selection import (
+        ContactSet,
+        Selection,
+        default_contact_set,
+        joint_torques,
+        object_pose,
+        pad_neighbours,
+        robot_reachability,
+        select_contacts,
+    )
+    from pbd.targets.force_targets import TARGETS_SCHEMA, ForceTargets, PrimitiveTargets, weight_wrench
+    from pbd.targets.mapping import make_targets, task_wrench
+    from pbd.targets.params import GloveTargetParams, TargetParams
+    from pbd.targets.tactile import Cylinder, tactile_targets
 
 __all__ = [
     "TARGETS_SCHEMA",
@@ -69,3 +74,43 @@ __all__ = [
     "task_wrench",
     "weight_wrench",
 ]
+
+_WHERE = {
+    "CfiMatch": "pbd.targets.cfi_matching",
+    "CfiMatchProblem": "pbd.targets.cfi_matching",
+    "ContactSet": "pbd.targets.contact_selection",
+    "Cylinder": "pbd.targets.tactile",
+    "ForceTargets": "pbd.targets.force_targets",
+    "GloveTargetParams": "pbd.targets.params",
+    "PrimitiveTargets": "pbd.targets.force_targets",
+    "Selection": "pbd.targets.contact_selection",
+    "TARGETS_SCHEMA": "pbd.targets.force_targets",
+    "TargetParams": "pbd.targets.params",
+    "build_cfi_match": "pbd.targets.cfi_matching",
+    "cfi_from_moments": "pbd.targets.cfi_matching",
+    "cfi_relative_error": "pbd.targets.cfi_matching",
+    "contact_cfi": "pbd.targets.cfi_matching",
+    "default_contact_set": "pbd.targets.contact_selection",
+    "joint_torques": "pbd.targets.contact_selection",
+    "make_targets": "pbd.targets.mapping",
+    "match_cfi": "pbd.targets.cfi_matching",
+    "object_pose": "pbd.targets.contact_selection",
+    "pad_neighbours": "pbd.targets.contact_selection",
+    "robot_reachability": "pbd.targets.contact_selection",
+    "select_contacts": "pbd.targets.contact_selection",
+    "solve_cfi_match": "pbd.targets.cfi_matching",
+    "tactile_targets": "pbd.targets.tactile",
+    "target_moments": "pbd.targets.cfi_matching",
+    "task_wrench": "pbd.targets.mapping",
+    "weight_wrench": "pbd.targets.force_targets",
+}
+"""Module of each public name (resolved on first use: ``pbd targets --help`` does not load SciPy)."""
+
+
+def __getattr__(name: str) -> Any:
+    """The public name ``name`` from its module (imported on first use)."""
+    if name in _WHERE:
+        import importlib
+
+        return getattr(importlib.import_module(_WHERE[name]), name)
+    raise AttributeError(f"module 'pbd.targets' has no attribute {name!r}")

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from pbd._command_io import ROBOT, command_io
 from pbd.cli_args import integer, number, number_list, seed
 from pbd.errors import ConfigError, shorten
-from pbd.primitives import PrimitiveSequence
-from pbd.targets.force_targets import ForceTargets
-from pbd.targets.params import TargetParams
+
+if TYPE_CHECKING:  # the parser stays light: the library loads in the handler
+    from pbd.primitives import PrimitiveSequence
+    from pbd.targets.force_targets import ForceTargets
 
 __all__ = ["register", "run_targets"]
 
@@ -99,10 +101,12 @@ def _human_force_scale(text: str) -> str | float:
 def run_targets(args: argparse.Namespace) -> int:
     """``pbd targets``: targets of the sequence for the robot, printed and written (exit status)."""
     from pbd._io import check_output_path
+    from pbd.primitives import PrimitiveSequence
     from pbd.robot import load_hand
     from pbd.robot.mug import is_glove_layout
     from pbd.targets.glove import GLOVE_FIXTURE, GLOVE_WRENCH, glove_targets
     from pbd.targets.mapping import make_targets
+    from pbd.targets.params import TargetParams
 
     if not args.output and not args.embed:
         raise ConfigError("pbd targets: give -o/--output and/or --embed PATH (where to write the targets)")
