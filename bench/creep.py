@@ -45,13 +45,13 @@ CASES = (
 
 def _prepare(demo_name: str, robot: str, tactile_model: object) -> tuple:
     from pbd import logs
+    from pbd.execution.schedule import TransitionTiming
     from pbd.pipeline import FIXTURE, HINGE_DAMPING
     from pbd.resources import demos_dir
     from pbd.robot import load_hand
     from pbd.robot.mug import is_glove_layout
     from pbd.segmentation import segment
     from pbd.targets import make_targets
-    from pbd.execution.schedule import TransitionTiming
     from pbd.targets.glove import glove_fixture, glove_params, glove_targets, glove_timing
 
     path = Path(demo_name) if demo_name.endswith(".h5") else demos_dir() / f"{demo_name}.h5"

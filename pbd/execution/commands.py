@@ -121,8 +121,8 @@ def _execute(args: argparse.Namespace) -> int:
     hand = load_hand(args.robot)
     layout = sequence.layout if sequence.layout is not None else matsuo_prism()
     fixture = args.fixture
-    from pbd.robot.mug import is_glove_layout
     from pbd.execution.schedule import TransitionTiming
+    from pbd.robot.mug import is_glove_layout
     from pbd.targets.glove import glove_timing
 
     if is_glove_layout(layout):  # the mug of a glove demo stands free on its support by default
