@@ -45,6 +45,7 @@ CASES = (
 
 def _prepare(demo_name: str, robot: str, tactile_model: object) -> tuple:
     from pbd import logs
+    from pbd.execution.schedule import TransitionTiming
     from pbd.pipeline import FIXTURE, HINGE_DAMPING
     from pbd.resources import demos_dir
     from pbd.robot import load_hand
@@ -59,7 +60,7 @@ def _prepare(demo_name: str, robot: str, tactile_model: object) -> tuple:
     if is_glove_layout(demo.layout):
         seq, _ = segment(demo, method="tactile", model=tactile_model, random_state=0)
         targets = glove_targets(seq, hand, **glove_params(None))
-        fixture, timing = glove_fixture(FIXTURE, FIXTURE), glove_timing()
+        fixture, timing = glove_fixture(FIXTURE, FIXTURE), TransitionTiming(**glove_timing())
     else:
         seq, _ = segment(demo, method="cfi", k=2, random_state=0)
         targets = make_targets(seq, hand, fixture=FIXTURE)
