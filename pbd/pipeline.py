@@ -24,6 +24,8 @@ from typing import Any
 
 from pbd._io import check_output_path
 from pbd.errors import ConfigError, LogFormatError, OutputExistsError
+from pbd.execution.checks import check_execution_args, check_execution_length
+from pbd.execution.params import HINGE_DAMPING
 
 __all__ = ["OUTPUT_FILES", "check_execution_args", "check_execution_length", "default_demo", "run_pipeline"]
 
@@ -34,11 +36,6 @@ FIXTURE = "hinge"
 """Default object fixture: the prism turns on a damped hinge about its axis (a screwdriver in a
 screw), so a net axial torque from force-tracking errors shows up as rotation; gravity is taken
 by the hinge."""
-
-HINGE_DAMPING = 0.05
-"""Viscous damping of the hinge [N m s/rad]: a screw turning in its thread. A 0.1 N tangential
-tracking error at the prism's face (21.7 mm) turns it at ~0.04 rad/s, visible in the grasp-health
-figures; with the scene's default 0.005 the prism is almost free and drifts under any imbalance."""
 
 
 def default_demo() -> Path:
@@ -51,37 +48,6 @@ def default_demo() -> Path:
             f"{path}: the embedded screw demo is missing (make it with `pbd synth screw -o {path}` or give a DEMO)"
         )
     return path
-
-
-def check_execution_args(*, time_scale: float, control_rate: float, hinge_damping: float) -> None:
-    """Refuse execution settings that cannot run, before any work or output (option names in the messages)."""
-    import math
-
-    for option, value in (("--time-scale", time_scale), ("--control-rate", control_rate)):
-        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-            raise ConfigError(f"{option} must be a positive number, got {value!r}")
-    if control_rate > 1e5:
-        raise ConfigError(f"--control-rate must be at most 100000 Hz (the simulator's rate), got {control_rate!r}")
-    if not (isinstance(hinge_damping, int | float) and math.isfinite(hinge_damping) and hinge_damping >= 0):
-        raise ConfigError(f"--hinge-damping must be a non-negative number [N m s/rad], got {hinge_damping!r}")
-
-
-def check_execution_length(duration: float, *, time_scale: float, control_rate: float, where: str) -> None:
-    """Refuse, before any work, an execution longer than the executor's bound (``MAX_STEPS`` control steps).
-
-    ``duration`` [s] is the demo time to reproduce (a log's duration, a sequence's last segment end
-    minus its first start); the execution adds approach/release phases of a few seconds.
-    """
-    import math
-
-    from pbd.execution.executor import MAX_STEPS
-
-    steps = duration * time_scale * control_rate
-    if not math.isfinite(steps) or steps > MAX_STEPS:
-        raise ConfigError(
-            f"{where}: {duration:.4g} s of demonstration x --time-scale {time_scale:g} at {control_rate:g} Hz is "
-            f"{steps:.3g} control steps, more than the {MAX_STEPS:.0e} one execution may take (check the times)"
-        )
 
 
 def _check_outputs(out: Path, overwrite: bool, video: bool, rrd: bool = False) -> None:

@@ -78,7 +78,7 @@ class ControllerParams(Params):
     singular_damping: float = 1e-5
     wrench_weight: float = 0.0
     wrench_length: float = 0.05
-    force_integral_gain: float = 0.0
+    force_integral_gain: float = 100.0
     integral_bound: float = 2.0
     integral_bound_rel: float = 0.5
 

@@ -11,7 +11,7 @@ from typing import Any
 from pbd._command_io import ROBOT, Arg, command_io
 from pbd.cli_args import integer, number
 from pbd.errors import ConfigError, SceneError
-from pbd.pipeline import HINGE_DAMPING
+from pbd.execution.params import HINGE_DAMPING
 
 __all__ = ["register"]
 
@@ -24,6 +24,7 @@ def _replay_out(value: Any, args: argparse.Namespace) -> list[Path]:
 
 
 def register(subparsers: Any) -> None:
+    """Add ``pbd execute`` and ``pbd replay`` to the CLI's ``subparsers``."""
     p = subparsers.add_parser(
         "execute",
         help="run a primitive sequence on a simulated hand, write the execution log",
@@ -95,7 +96,7 @@ def _execute(args: argparse.Namespace) -> int:
     from pbd import logs
     from pbd._io import check_output_path
     from pbd.execution import execute
-    from pbd.pipeline import check_execution_args, check_execution_length
+    from pbd.execution.checks import check_execution_args, check_execution_length
     from pbd.primitives import PrimitiveSequence
     from pbd.robot import load_hand
     from pbd.robot.scene import build_scene

@@ -99,10 +99,12 @@ class ExecutionRecorder:
 
     @property
     def n_steps(self) -> int:
+        """Control steps the buffers hold."""
         return int(self.step_time.shape[0])
 
     @property
     def n_frames(self) -> int:
+        """Pad frames the buffers hold."""
         return int(self.frame_time.shape[0])
 
     def status_code(self, status: str) -> int:

@@ -23,15 +23,20 @@ Blends use the minimum-jerk profile :func:`pbd.control.ramp.minimum_jerk` (zero 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pbd.errors import ConfigError
+from pbd.execution.timing import TransitionTiming
 from pbd.primitives import PrimitiveSequence
+
+if TYPE_CHECKING:
+    from pbd.robot import HandModel
+    from pbd.targets import ForceTargets
 
 __all__ = [
     "PHASE_KINDS",
@@ -40,39 +45,12 @@ __all__ = [
     "TransitionTiming",
     "build_schedule",
     "offset_posture",
+    "open_posture",
     "segment_bounds",
 ]
 
 PHASE_KINDS = ("open", "approach", "contact", "ramp", "hold", "retract")
 """Phase kinds, in the order of their integer codes (the ``phase`` channel of an execution log)."""
-
-
-@dataclass(frozen=True)
-class TransitionTiming:
-    """Nominal phase durations [s] (before ``time_scale``) and the pre-grasp offset [m]."""
-
-    approach: float = 0.30
-    contact: float = 0.40
-    """Contact-phase duration [s]. On the screw demo with Allegro (prism on a damped hinge), 0.15 s
-    (with a 0.2 s ramp) let the first force ramp swing the prism ~10 deg about its hinge, and it kept
-    turning (~23 deg by the 6th grasp); at the turned grasp the object-frame targets need more than
-    the ring finger's MCP torque (0.74-0.76 N m of J^T f against the QP bound 0.64 N m), so the QP
-    commanded the ring 12 % below its target. With 0.4 s / 0.4 s the prism still swings 6-8.5 deg
-    in each ramp but settles back to 1.3-3.1 deg in the holds: 0.25 % force error. Contact >= 0.3 s
-    with ramp >= 0.3 s gives 0.25-1.6 %; contact 0.6 s with ramp 0.2 s still 6.3 %."""
-    ramp: float = 0.40
-    """Force-ramp duration [s]; 0.2 s kicks the hinged prism even after a full contact phase
-    (contact 0.3 s: ramp 0.2 s 10.9 %, 0.3 s 1.6 %, 0.4 s 0.66 % force error vs target)."""
-    retract: float = 0.20
-    pregrasp_offset: float = 0.015
-    squeeze: float = 0.0005
-    """The ``contact`` phase aims the tip centres this far [m] past the surface, so the posture
-    term alone makes contact before the force ramp starts. Larger preloads push the tips across
-    the surface before the force ramp: on the screw demo with Allegro, 3 mm put the thumb off its
-    pad (pads' CFI 17 % from the targets' normal components), 0-0.8 mm gives 2.4-2.5 %."""
-    min_open: float = 0.5
-    """A release opens the hand fully only if the no-contact segment is long enough to also stay
-    open this long [s]; otherwise the hand waits at the pre-grasp posture."""
 
 
 @dataclass(frozen=True)
@@ -115,16 +93,17 @@ class Phase:
 
     @property
     def code(self) -> int:
+        """Integer code of the phase's kind (index into :data:`PHASE_KINDS`)."""
         return PHASE_KINDS.index(self.kind)
 
     @property
     def moves(self) -> bool:
-        """Does the posture change during the phase?"""
+        """Whether the posture changes during the phase."""
         return bool(np.any(self.posture_from != self.posture_to))
 
     @property
     def ramps(self) -> bool:
-        """Do the force targets change during the phase?"""
+        """Whether the force targets change during the phase."""
         return bool(np.any(self.force_from != self.force_to))
 
 
@@ -200,7 +179,7 @@ def segment_bounds(sequence: PrimitiveSequence) -> tuple[NDArray[np.float64], ND
 
 
 def offset_posture(
-    hand: Any,
+    hand: HandModel,
     q: NDArray[np.float64],
     offsets: NDArray[np.float64],
     active: NDArray[np.bool_],
@@ -256,8 +235,8 @@ class _Goal:
 def _goal(
     pid: int,
     kind: str,
-    targets: Any,
-    hand: Any,
+    targets: ForceTargets,
+    hand: HandModel,
     open_q: NDArray[np.float64],
     rot: NDArray[np.float64],
     timing: TransitionTiming,
@@ -293,14 +272,25 @@ def _same_grasp(a: _Goal, b: _Goal) -> bool:
 
 
 # ---------------------------------------------------------------------------------------- schedule
+_Step = tuple[str, float, _Goal | None, _Goal]
+"""One step of a transition: kind, nominal duration [s] (times ``time_scale``), goal it leaves, goal it reaches."""
+
+_Plan = tuple[list[_Step], float]
+"""A transition's steps and the offset [s] of its centre (the middle of the force ramp that carries the
+primitive change) from the transition's start."""
+
+_Timed = tuple[str, float, float, _Goal | None, _Goal]
+"""A placed transition step: kind, start [s], end [s] (execution time), goal it leaves, goal it reaches."""
+
+
 def build_schedule(
     sequence: PrimitiveSequence,
-    targets: Any,
-    hand: Any,
+    targets: ForceTargets,
+    hand: HandModel,
     *,
     object_pose: NDArray[np.float64] | None = None,
     time_scale: float = 1.0,
-    timing: TransitionTiming | None = None,
+    timing: TransitionTiming | Mapping[str, float] | None = None,
     initial_posture: NDArray[np.float64] | None = None,
 ) -> Schedule:
     """Plan the execution of ``sequence`` with ``targets`` (``pbd.targets.ForceTargets``) on ``hand``.
@@ -308,31 +298,33 @@ def build_schedule(
     Parameters
     ----------
     sequence : PrimitiveSequence
+        Segments (demo times) and primitives.
     targets : ForceTargets
         ``targets.for_primitive(pid)`` gives ``posture``, ``active``, ``forces``, ``points``, ``normals``.
     hand : HandModel
+        The robot hand (kinematics for the pre-grasp postures).
     object_pose : ndarray (7,), optional
         Object position [m] and quaternion (w, x, y, z) in the world at the start (to put the
         pre-grasp offsets in the world frame); default identity.
     time_scale : float
         Execution time per demo time (> 0); 2 runs twice as slowly.
-    timing : TransitionTiming, optional
+    timing : TransitionTiming or mapping, optional
+        Phase durations (a mapping of its fields is validated by
+        :meth:`TransitionTiming.from_mapping`); default :class:`TransitionTiming`'s.
     initial_posture : ndarray (n,), optional
         Default: the hand's "open" posture (zeros within the limits if it has none).
 
     Returns
     -------
     Schedule
+        Phases covering the segments' span on the execution time base.
     """
     if not (np.isfinite(time_scale) and time_scale > 0):
         raise ConfigError(f"time_scale must be a positive number, got {time_scale!r}")
-    timing = timing or TransitionTiming()
+    timing = TransitionTiming.of(timing, where="timing")
     pose = np.array([0, 0, 0, 1, 0, 0, 0], dtype=np.float64) if object_pose is None else np.asarray(object_pose)
     rot = _rotation(pose[3:7])
-    if "open" in getattr(hand, "postures", {}):
-        open_q = np.asarray(hand.postures["open"], dtype=np.float64)
-    else:
-        open_q = np.clip(np.zeros(hand.n_joints), hand.lower, hand.upper)
+    open_q = open_posture(hand)
     q0 = open_q if initial_posture is None else np.asarray(initial_posture, dtype=np.float64)
 
     lo, hi = segment_bounds(sequence)
@@ -340,6 +332,38 @@ def build_schedule(
     s_lo = (lo - demo_start) * time_scale
     s_hi = (hi - demo_start) * time_scale
     duration = float(s_hi[-1])
+    goals = _segment_goals(sequence, targets, hand, open_q, rot, timing)
+    plans = _plan_transitions(goals, s_hi - s_lo, timing, time_scale)
+    timed, transitions = _place_transitions(plans, goals, s_lo, s_hi - s_lo)
+    return Schedule(
+        phases=_materialise(timed, q0, open_q, duration, hand.n_fingers),
+        duration=duration,
+        time_scale=float(time_scale),
+        demo_start=demo_start,
+        segment_primitive=np.array([s.primitive for s in sequence.segments], dtype=np.int64),
+        segment_start=s_lo,
+        segment_end=s_hi,
+        initial_posture=q0.copy(),
+        transitions=transitions,
+    )
+
+
+def open_posture(hand: HandModel) -> NDArray[np.float64]:
+    """The hand's "open" posture (n,) [rad]; zeros within the joint limits if it has none."""
+    if "open" in getattr(hand, "postures", {}):
+        return np.asarray(hand.postures["open"], dtype=np.float64)
+    return np.clip(np.zeros(hand.n_joints), hand.lower, hand.upper)
+
+
+def _segment_goals(
+    sequence: PrimitiveSequence,
+    targets: ForceTargets,
+    hand: HandModel,
+    open_q: NDArray[np.float64],
+    rot: NDArray[np.float64],
+    timing: TransitionTiming,
+) -> list[_Goal]:
+    """The goal of each segment's primitive, in segment order (one :class:`_Goal` per primitive)."""
     kinds = {p.id: p.kind for p in sequence.primitives}
     cache: dict[int, _Goal] = {}
     goals: list[_Goal] = []
@@ -347,75 +371,75 @@ def build_schedule(
         if seg.primitive not in cache:
             cache[seg.primitive] = _goal(seg.primitive, kinds[seg.primitive], targets, hand, open_q, rot, timing)
         goals.append(cache[seg.primitive])
+    return goals
 
-    T = {k: getattr(timing, k) * time_scale for k in ("approach", "contact", "ramp", "retract")}
-    m = hand.n_fingers
-    zeros_f = np.zeros((m, 3))
-    phases: list[tuple[str, float, float, _Goal | None, _Goal]] = []  # kind, start, end, from, to
-    transitions: list[dict[str, Any]] = []
 
-    # Each transition: a list of (kind, duration, from_goal, to_goal) and the offset of its "centre"
-    # (the middle of the force ramp that carries the primitive change) from the transition start.
-    def plan(
-        a: _Goal | None, b: _Goal, room: float = np.inf
-    ) -> tuple[list[tuple[str, float, _Goal | None, _Goal]], float]:
-        if a is None or not a.contact:
-            if not b.contact:
-                return [], 0.0
-            steps = [("approach", T["approach"], a, b), ("contact", T["contact"], a, b), ("ramp", T["ramp"], a, b)]
-            return steps, T["approach"] + T["contact"] + 0.5 * T["ramp"]
-        if not b.contact:
-            steps = [("ramp", T["ramp"], a, b), ("retract", T["retract"], a, b)]
-            # open the hand only if the no-contact segment leaves time to come back unhurried
-            back = T["approach"] + T["contact"] + T["ramp"]
-            if room >= 0.5 * T["ramp"] + T["retract"] + 2 * T["approach"] + back + timing.min_open * time_scale:
-                steps.append(("open", T["approach"], a, b))
-            return steps, 0.5 * T["ramp"]
-        if _same_grasp(a, b):
-            return [("ramp", T["ramp"], a, b)], 0.5 * T["ramp"]
-        steps = [
-            ("ramp", T["ramp"], a, b),
-            ("retract", T["retract"], a, b),
-            ("approach", T["approach"], a, b),
-            ("contact", T["contact"], a, b),
-            ("ramp", T["ramp"], a, b),
-        ]
-        total = sum(s[1] for s in steps)
-        return steps, 0.5 * total
-
-    # Room each transition may use: half of each neighbouring segment's length (the first and last
-    # segments lend all of their outer side).
-    seg_len = s_hi - s_lo
-    plans = [plan(None, goals[0])]
-    plans[0] = (plans[0][0], 0.0)  # the first segment's lead-in starts at t = 0
+def _plan_transitions(
+    goals: list[_Goal], seg_len: NDArray[np.float64], timing: TransitionTiming, time_scale: float
+) -> list[_Plan]:
+    """The transition into each segment (the first one's lead-in starts at t = 0: centre 0)."""
+    durations = {k: getattr(timing, k) * time_scale for k in ("approach", "contact", "ramp", "retract")}
+    min_open = timing.min_open * time_scale
+    plans: list[_Plan] = [(_transition_steps(None, goals[0], durations, min_open)[0], 0.0)]
     for i in range(1, len(goals)):
-        plans.append(plan(goals[i - 1], goals[i], room=float(seg_len[i])))
+        plans.append(_transition_steps(goals[i - 1], goals[i], durations, min_open, room=float(seg_len[i])))
+    return plans
 
+
+def _transition_steps(
+    a: _Goal | None, b: _Goal, durations: dict[str, float], min_open: float, room: float = np.inf
+) -> _Plan:
+    """Steps from goal ``a`` to goal ``b`` and the offset of their centre; ``room`` [s]: the next segment's length.
+
+    ``durations`` are the nominal phase durations and ``min_open`` [s] the time the hand must be
+    able to stay open, all times ``time_scale``.
+    """
+    T = durations
+    if a is None or not a.contact:  # enter: approach, contact, force ramp
+        if not b.contact:
+            return [], 0.0
+        steps = [("approach", T["approach"], a, b), ("contact", T["contact"], a, b), ("ramp", T["ramp"], a, b)]
+        return steps, T["approach"] + T["contact"] + 0.5 * T["ramp"]
+    if not b.contact:  # release: ramp down, retract, open
+        steps = [("ramp", T["ramp"], a, b), ("retract", T["retract"], a, b)]
+        # open the hand only if the no-contact segment leaves time to come back unhurried
+        back = T["approach"] + T["contact"] + T["ramp"]
+        if room >= 0.5 * T["ramp"] + T["retract"] + 2 * T["approach"] + back + min_open:
+            steps.append(("open", T["approach"], a, b))
+        return steps, 0.5 * T["ramp"]
+    if _same_grasp(a, b):  # same contacts: one force ramp
+        return [("ramp", T["ramp"], a, b)], 0.5 * T["ramp"]
+    steps = [  # regrasp
+        ("ramp", T["ramp"], a, b),
+        ("retract", T["retract"], a, b),
+        ("approach", T["approach"], a, b),
+        ("contact", T["contact"], a, b),
+        ("ramp", T["ramp"], a, b),
+    ]
+    total = sum(s[1] for s in steps)
+    return steps, 0.5 * total
+
+
+def _place_transitions(
+    plans: list[_Plan], goals: list[_Goal], s_lo: NDArray[np.float64], seg_len: NDArray[np.float64]
+) -> tuple[list[_Timed], list[dict[str, Any]]]:
+    """Put each transition on the execution time base, centred on its segment boundary where it fits.
+
+    Returns the placed steps and one summary per transition (for :meth:`Schedule.to_dict`).
+    """
+    timed: list[_Timed] = []
+    transitions: list[dict[str, Any]] = []
     cursor = 0.0
     for i, (steps, centre) in enumerate(plans):
         if not steps:
             continue
         total = sum(s[1] for s in steps)
         boundary = float(s_lo[i])
-        if i == 0:
-            before_room, after_room = 0.0, 0.8 * seg_len[0]
-            start = 0.0
-            scale = min(1.0, after_room / total) if total > 0 else 1.0
-        else:
-            before_room = max(boundary - cursor, 0.0) * (1.0 if i - 1 == 0 else 0.8)
-            after_room = 0.5 * seg_len[i] if i < len(goals) - 1 else 0.8 * seg_len[i]
-            need_before, need_after = centre, total - centre
-            scale = 1.0
-            if need_before > before_room:
-                scale = min(scale, before_room / need_before)
-            if need_after > after_room:
-                scale = min(scale, after_room / need_after)
-            scale = max(scale, 0.2)
-            start = max(boundary - centre * scale, cursor)
+        start, scale = _transition_span(i, len(goals), total, centre, boundary, cursor, seg_len)
         t = start
         for kind, dur, a, b in steps:
             d = dur * scale
-            phases.append((kind, t, t + d, a, b))
+            timed.append((kind, t, t + d, a, b))
             t += d
         transitions.append(
             {
@@ -429,15 +453,52 @@ def build_schedule(
             }
         )
         cursor = t
+    return timed, transitions
 
-    # Materialise: fill holds between transition phases; resolve postures/forces of each step.
-    out: list[Phase] = []
-    posture = q0.copy()
-    force = zeros_f.copy()
-    current: _Goal | None = None
-    t = 0.0
+
+def _transition_span(
+    i: int,
+    n_segments: int,
+    total: float,
+    centre: float,
+    boundary: float,
+    cursor: float,
+    seg_len: NDArray[np.float64],
+) -> tuple[float, float]:
+    """Start [s] and duration scale of the transition into segment ``i`` (``total`` [s] long, nominal).
+
+    The room a transition may use: the first segment's lead-in 80 % of it; later ones, before the
+    boundary, what the previous transition left of the previous segment (80 % of it unless that was
+    the first), after it half of the segment (80 % for the last). Phases that do not fit are
+    shortened proportionally, never below 20 %; never before ``cursor`` (the previous transition's end).
+    """
+    if i == 0:
+        after_room = 0.8 * seg_len[0]
+        return 0.0, (min(1.0, after_room / total) if total > 0 else 1.0)
+    before_room = max(boundary - cursor, 0.0) * (1.0 if i - 1 == 0 else 0.8)
+    after_room = 0.5 * seg_len[i] if i < n_segments - 1 else 0.8 * seg_len[i]
+    need_before, need_after = centre, total - centre
+    scale = 1.0
+    if need_before > before_room:
+        scale = min(scale, before_room / need_before)
+    if need_after > after_room:
+        scale = min(scale, after_room / need_after)
+    scale = max(scale, 0.2)
+    return max(boundary - centre * scale, cursor), scale
+
+
+class _PhaseWriter:
+    """Turns placed transition steps into :class:`Phase` objects, carrying the posture and force reached."""
+
+    def __init__(self, q0: NDArray[np.float64], n_tips: int) -> None:
+        self.phases: list[Phase] = []
+        self.n_tips = n_tips
+        self.zeros = np.zeros((n_tips, 3))
+        self.posture = q0.copy()
+        self.force = self.zeros.copy()
 
     def emit(
+        self,
         kind: str,
         start: float,
         end: float,
@@ -446,23 +507,26 @@ def build_schedule(
         f_to: NDArray[np.float64],
         ctl: _Goal | None,
     ) -> None:
-        nonlocal posture, force
+        """Append a phase from the current posture and force to ``q_to``, ``f_to`` (none if it has no length).
+
+        ``goal`` gives the phase's primitive, ``ctl`` the contacts under force control (None: none).
+        """
         if end - start <= 1e-9:
-            posture, force = q_to.copy(), f_to.copy()
+            self.posture, self.force = q_to.copy(), f_to.copy()
             return
-        act = ctl.active if ctl is not None and ctl.contact else np.zeros(m, dtype=bool)
-        pts = ctl.points if ctl is not None else zeros_f
-        nrm = ctl.normals if ctl is not None else zeros_f
+        act = ctl.active if ctl is not None and ctl.contact else np.zeros(self.n_tips, dtype=bool)
+        pts = ctl.points if ctl is not None else self.zeros
+        nrm = ctl.normals if ctl is not None else self.zeros
         wrench = ctl.wrench if ctl is not None and ctl.contact and np.any(f_to != 0) else None
-        out.append(
+        self.phases.append(
             Phase(
                 kind,
                 start,
                 end,
                 -1 if goal is None else goal.primitive,
-                posture.copy(),
+                self.posture.copy(),
                 q_to.copy(),
-                force.copy(),
+                self.force.copy(),
                 f_to.copy(),
                 act.copy(),
                 pts.copy(),
@@ -470,48 +534,56 @@ def build_schedule(
                 None if wrench is None else wrench.copy(),
             )
         )
-        posture, force = q_to.copy(), f_to.copy()
+        self.posture, self.force = q_to.copy(), f_to.copy()
 
-    for kind, start, end, a, b in phases:
-        if start > t + 1e-9:
-            hold_kind = "hold" if current is not None and current.contact else "open"
-            emit(hold_kind, t, start, current, posture, force, current)
+    def hold(self, start: float, end: float, current: _Goal | None) -> None:
+        """Stay at the posture and force reached: ``hold`` in a grasp, ``open`` outside one."""
+        kind = "hold" if current is not None and current.contact else "open"
+        self.emit(kind, start, end, current, self.posture, self.force, current)
+
+    def step(self, timed: _Timed, current: _Goal | None, open_q: NDArray[np.float64]) -> _Goal | None:
+        """Emit one placed transition step; returns the goal whose grasp (or open hand) holds after it."""
+        kind, start, end, a, b = timed
+        zeros = self.zeros
         if kind == "approach":
-            emit(kind, start, end, b, b.pregrasp, zeros_f, None)
+            self.emit(kind, start, end, b, b.pregrasp, zeros, None)
         elif kind == "contact":
-            emit(kind, start, end, b, b.squeeze, zeros_f, None)
+            self.emit(kind, start, end, b, b.squeeze, zeros, None)
         elif kind == "ramp":
             if a is not None and a.contact and (not b.contact or not _same_grasp(a, b)) and current is a:
-                emit(kind, start, end, a, a.posture, zeros_f, a)  # ramp down before leaving a's grasp
+                self.emit(kind, start, end, a, a.posture, zeros, a)  # ramp down before leaving a's grasp
             else:
                 ctl = b if b.contact else a
-                emit(kind, start, end, b, b.posture if b.contact else posture, b.forces, ctl)
+                self.emit(kind, start, end, b, b.posture if b.contact else self.posture, b.forces, ctl)
                 current = b
         elif kind == "retract":
-            assert a is not None
-            emit(kind, start, end, a, a.pregrasp, zeros_f, None)
+            assert a is not None  # a retract always leaves a grasp (see _transition_steps)
+            self.emit(kind, start, end, a, a.pregrasp, zeros, None)
             current = None
         elif kind == "open":
-            emit(kind, start, end, b, open_q, zeros_f, None)
+            self.emit(kind, start, end, b, open_q, zeros, None)
             current = b
+        return current
+
+
+def _materialise(
+    timed: list[_Timed], q0: NDArray[np.float64], open_q: NDArray[np.float64], duration: float, n_tips: int
+) -> list[Phase]:
+    """The phases (consecutive, covering ``[0, duration]``): placed steps with holds between them."""
+    writer = _PhaseWriter(q0, n_tips)
+    current: _Goal | None = None
+    t = 0.0
+    for step in timed:
+        start, end = step[1], step[2]
+        if start > t + 1e-9:
+            writer.hold(t, start, current)
+        current = writer.step(step, current, open_q)
         t = end
     if duration > t + 1e-9:
-        hold_kind = "hold" if current is not None and current.contact else "open"
-        emit(hold_kind, t, duration, current, posture, force, current)
-    if not out:
-        emit("open", 0.0, duration, None, posture, force, None)
-
-    return Schedule(
-        phases=out,
-        duration=duration,
-        time_scale=float(time_scale),
-        demo_start=demo_start,
-        segment_primitive=np.array([s.primitive for s in sequence.segments], dtype=np.int64),
-        segment_start=s_lo,
-        segment_end=s_hi,
-        initial_posture=q0.copy(),
-        transitions=transitions,
-    )
+        writer.hold(t, duration, current)
+    if not writer.phases:
+        writer.emit("open", 0.0, duration, None, writer.posture, writer.force, None)
+    return writer.phases
 
 
 def phase_codes(schedule: Schedule, t: Sequence[float] | NDArray[np.float64]) -> NDArray[np.int8]:

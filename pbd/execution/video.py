@@ -11,14 +11,17 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import NDArray
 
 from pbd._io import atomic_path
-from pbd.errors import LogFormatError, SceneError, shorten
+from pbd.errors import LogFormatError, SceneError
+from pbd.logs import DemoLog
 from pbd.progress import ProgressBar
+from pbd.robot import Scene
+from pbd.robot.log_scene import scene_for_log
 from pbd.robot.render import gl_context
 
 __all__ = ["FrameRenderer", "render_log_video", "scene_for_log"]
@@ -27,7 +30,9 @@ __all__ = ["FrameRenderer", "render_log_video", "scene_for_log"]
 class FrameRenderer:
     """Renders frames of one MuJoCo model offscreen, reusing its GL context (close() when done)."""
 
-    def __init__(self, model: Any, *, width: int = 640, height: int = 480, camera: str | int = "overview") -> None:
+    def __init__(
+        self, model: mujoco.MjModel, *, width: int = 640, height: int = 480, camera: str | int = "overview"
+    ) -> None:
         if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
             raise SceneError(
                 f"video {width}x{height} exceeds the offscreen buffer "
@@ -59,7 +64,7 @@ class FrameRenderer:
         self.rect = mujoco.MjrRect(0, 0, width, height)
         self._rgb = np.empty((height, width, 3), dtype=np.uint8)
 
-    def render(self, data: Any, text: str = "") -> np.ndarray:
+    def render(self, data: mujoco.MjData, text: str = "") -> NDArray[np.uint8]:
         """RGB image (height, width, 3) uint8 of ``data``'s current state (after mj_forward)."""
         mujoco.mjv_updateScene(self.model, data, self.opt, None, self.cam, mujoco.mjtCatBit.mjCAT_ALL, self.vscene)
         mujoco.mjr_render(self.rect, self.vscene, self.con)
@@ -71,41 +76,16 @@ class FrameRenderer:
         return np.ascontiguousarray(np.flipud(self._rgb))
 
     def close(self) -> None:
+        """Free the GL context and MuJoCo's render context."""
         self.con.free()
         self.ctx.free()
 
 
-_SCENE_PARAMS = {"fixture", "hinge_damping"}
-
-
-def scene_for_log(log: Any) -> Any:
-    """Rebuild the MuJoCo scene an execution log was recorded in (robot, fixture, layout from meta)."""
-    from pbd.robot.scene import build_scene
-
-    robot = log.meta.get("robot")
-    if not robot:
-        raise LogFormatError("log meta has no 'robot': not an execution log (record one with `pbd execute`)")
-    from pbd.robot.config import known_robots
-
-    if not isinstance(robot, str) or robot not in known_robots():
-        # a name inside a file is never taken as a path (relative to the working directory or anywhere)
-        raise LogFormatError(
-            f"log meta 'robot' {shorten(robot)} is not a shipped robot ({', '.join(known_robots())}); "
-            "the scene of this log cannot be rebuilt"
-        )
-    params = log.meta.get("scene_params") or {"fixture": log.meta.get("fixture", "hinge")}
-    if not isinstance(params, dict) or not set(params) <= _SCENE_PARAMS:
-        raise LogFormatError(
-            f"log meta 'scene_params' {shorten(params)}: expected an object with keys {sorted(_SCENE_PARAMS)}"
-        )
-    return build_scene(robot, log.layout, **params)
-
-
 def render_log_video(
-    log: Any,
+    log: DemoLog,
     path: str | os.PathLike[str],
     *,
-    scene: Any = None,
+    scene: Scene | None = None,
     width: int = 640,
     height: int = 480,
     camera: str | int = "overview",
@@ -159,10 +139,12 @@ def render_log_video(
                     data.qpos[:] = qpos[i]
                     mujoco.mj_forward(scene.model, data)
                     text = f"t = {times[i]:6.2f} s"
-                    if tc is not None and tc.size:
+                    if tc is not None and tc.size and phase_ch is not None:
                         k = min(int(np.searchsorted(tc, times[i])), tc.size - 1)
                         ph = int(phase_ch[k])
-                        text += f"   {kinds[ph] if ph < len(kinds) else ph}   primitive {int(prim_ch[k])}"
+                        text += f"   {kinds[ph] if ph < len(kinds) else ph}"
+                        if prim_ch is not None:
+                            text += f"   primitive {int(prim_ch[k])}"
                     writer.send(renderer.render(data, text))
                     bar.update(float(times[i]))
             finally:

@@ -241,8 +241,9 @@ class VirtualGlove:
         return self.default_scale if primitive is None else self.scales.get(int(primitive), self.default_scale)
 
     def counts(self, region_force: NDArray[np.float64], scale: float = 1.0) -> NDArray[np.float64]:
-        """Region counts (R,) of robot-scale region forces (R,) [N]: inverse calibration at the
-        human scale (÷ ``scale``), clipped to [0, saturation] and rounded.
+        """Region counts (R,) of robot-scale region forces (R,) [N].
+
+        The inverse calibration at the human scale (÷ ``scale``), clipped to [0, saturation] and rounded.
         """
         h = (region_force / scale - self._offset) / self._gain
         return np.rint(np.clip(h, 0.0, self._sat))

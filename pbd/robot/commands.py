@@ -73,10 +73,7 @@ def _scene_from_log(path: Path) -> Any:
     log = load(path)
     if "mj_qpos" not in log.channels:
         raise LogFormatError(f"{path}: no 'mj_qpos' channel; only execution logs recorded by pbd can be rendered")
-    try:
-        from pbd.execution.video import scene_for_log
-    except ImportError as exc:  # pragma: no cover - execution area absent
-        raise LogFormatError(f"{path}: rendering a log needs pbd.execution (not importable: {exc})") from exc
+    from pbd.robot.log_scene import scene_for_log
 
     scene = scene_for_log(log)
     qpos = log.channels["mj_qpos"]

@@ -1,0 +1,71 @@
+"""Nominal durations of the transition phases and the pre-grasp geometry (:class:`TransitionTiming`)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from pbd.params import Params, check_number
+
+__all__ = ["TransitionTiming"]
+
+
+@dataclass(frozen=True)
+class TransitionTiming(Params):
+    """Nominal phase durations [s] (before ``time_scale``) and the pre-grasp offset [m].
+
+    Every field is a finite number >= 0 (a :class:`~pbd.errors.ConfigError` names the field
+    otherwise). A mapping of the same keys (a file, a sweep, the glove path's timing) becomes one
+    with :meth:`TransitionTiming.from_mapping`.
+
+    Attributes
+    ----------
+    approach : float
+        Approach duration [s]: from the current posture to the pre-grasp posture; also the
+        duration of an ``open`` phase.
+    contact : float
+        Contact-phase duration [s]. On the screw demo with Allegro (prism on a damped hinge), 0.15 s
+        (with a 0.2 s ramp) let the first force ramp swing the prism ~10 deg about its hinge, and it
+        kept turning (~23 deg by the 6th grasp); at the turned grasp the object-frame targets need
+        more than the ring finger's MCP torque (0.74-0.76 N m of J^T f against the QP bound
+        0.64 N m), so the QP commanded the ring 12 % below its target. With 0.4 s / 0.4 s the prism
+        still swings 6-8.5 deg in each ramp but settles back to 1.3-3.1 deg in the holds: 0.25 %
+        force error. Contact >= 0.3 s with ramp >= 0.3 s gives 0.25-1.6 %; contact 0.6 s with ramp
+        0.2 s still 6.3 %.
+    ramp : float
+        Force-ramp duration [s]; 0.2 s kicks the hinged prism even after a full contact phase
+        (contact 0.3 s: ramp 0.2 s 10.9 %, 0.3 s 1.6 %, 0.4 s 0.66 % force error vs target).
+    retract : float
+        Retract duration [s]: from the grasp back to the pre-grasp posture.
+    pregrasp_offset : float
+        How far [m] the pre-grasp posture backs the tips off along the contact normals.
+    squeeze : float
+        The ``contact`` phase aims the tip centres this far [m] past the surface, so the posture
+        term alone makes contact before the force ramp starts. Larger preloads push the tips across
+        the surface before the force ramp: on the screw demo with Allegro, 3 mm put the thumb off
+        its pad (pads' CFI 17 % from the targets' normal components), 0-0.8 mm gives 2.4-2.5 %.
+    min_open : float
+        A release opens the hand fully only if the no-contact segment is long enough to also stay
+        open this long [s]; otherwise the hand waits at the pre-grasp posture.
+    """
+
+    what: ClassVar[str] = "transition timing parameter"
+
+    approach: float = 0.30
+    contact: float = 0.40
+    ramp: float = 0.40
+    retract: float = 0.20
+    pregrasp_offset: float = 0.015
+    squeeze: float = 0.0005
+    min_open: float = 0.5
+
+    @classmethod
+    def of(cls, timing: TransitionTiming | Mapping[str, Any] | None, *, where: str = "timing") -> TransitionTiming:
+        """``timing`` itself, or one from a mapping of its fields (None: the defaults)."""
+        return timing if isinstance(timing, TransitionTiming) else cls.from_mapping(timing, where=where)
+
+    def __post_init__(self) -> None:
+        """Validate every field (:class:`~pbd.errors.ConfigError` naming the field and value)."""
+        for name in self.field_names():
+            check_number(self, name, low=0.0)
