@@ -44,8 +44,8 @@ def main() -> None:
     import pinocchio as pin
 
     from pbd import logs
-    from pbd.execution import execute
-    from pbd.pipeline import HINGE_DAMPING, default_demo
+    from pbd.execution import HINGE_DAMPING, execute
+    from pbd.pipeline import default_demo
     from pbd.primitives import PrimitiveSequence
     from pbd.robot import load_hand
     from pbd.robot.scene import build_scene

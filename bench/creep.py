@@ -45,7 +45,8 @@ CASES = (
 
 def _prepare(demo_name: str, robot: str, tactile_model: object) -> tuple:
     from pbd import logs
-    from pbd.pipeline import FIXTURE, HINGE_DAMPING
+    from pbd.execution import HINGE_DAMPING
+    from pbd.pipeline import FIXTURE
     from pbd.resources import demos_dir
     from pbd.robot import load_hand
     from pbd.robot.mug import is_glove_layout

@@ -252,3 +252,60 @@ def test_ctrl_c_keeps_what_was_recorded(setup, tmp_path):
 def test_bad_control_rate(setup):
     with pytest.raises(ConfigError):
         execute(setup.seq, setup.targets, setup.scene, control_rate=300.0, progress=False)
+
+
+# ------------------------------------------------------------------------------------------- parameters
+def test_timing_as_a_mapping_plans_the_same_schedule(setup):
+    a = build_schedule(setup.seq, setup.targets, setup.hand, timing=TransitionTiming(contact=0.15, ramp=0.20))
+    b = build_schedule(setup.seq, setup.targets, setup.hand, timing={"contact": 0.15, "ramp": 0.20})
+    assert a.to_dict() == b.to_dict()
+    with pytest.raises(ConfigError, match="timing: unknown transition timing parameter 'contakt'"):
+        build_schedule(setup.seq, setup.targets, setup.hand, timing={"contakt": 0.15})
+
+
+def test_execution_parameters_are_checked_before_any_step(setup):
+    with pytest.raises(ConfigError, match="ExecutionParams.time_scale must be > 0"):
+        execute(setup.seq, setup.targets, setup.scene, time_scale=0.0, progress=False)
+    with pytest.raises(ConfigError, match="not a whole fraction"):
+        execute(setup.seq, setup.targets, setup.scene, params={"control_rate": 300.0}, progress=False)
+    with pytest.raises(ConfigError, match="params: unknown execution parameter 'rate'"):
+        execute(setup.seq, setup.targets, setup.scene, params={"rate": 300.0}, progress=False)
+
+
+def test_default_controller_comes_from_controller_params(setup, monkeypatch):
+    from pbd.control.params import ControllerParams
+    from pbd.execution import executor
+
+    built: dict = {}
+    real = executor.GraspForceController
+
+    def spy(hand, **kw):
+        built.clear()
+        built.update(kw)
+        return real(hand, **kw)
+
+    monkeypatch.setattr(executor, "GraspForceController", spy)
+    sched = build_schedule(setup.seq, setup.targets, setup.hand)
+    executor._controller_for(None, setup.scene, setup.targets, sched, {"kp": 0.4}, None)
+    assert built["mu"] == 0.5 and built["kp"] == 0.4  # mu from the targets, the rest from ControllerParams
+    assert built["posture"] is sched.initial_posture
+    assert built["force_integral_gain"] == ControllerParams().force_integral_gain  # the one default
+    executor._controller_for(None, setup.scene, setup.targets, sched, {"mu": 0.7}, 50.0)
+    assert built["mu"] == 0.7 and built["force_integral_gain"] == 50.0
+    executor._controller_for(None, setup.scene, setup.targets, sched, ControllerParams(kd=0.02), None)
+    assert built["mu"] == 0.6 and built["kd"] == 0.02 and built["posture"] is sched.initial_posture
+    with pytest.raises(ConfigError, match="controller_params: unknown controller parameter 'kp_posture'; valid: "):
+        executor._controller_for(None, setup.scene, setup.targets, sched, {"kp_posture": 1.0}, None)
+
+
+def test_a_controller_passed_in_is_used_as_it_is(setup):
+    from pbd.control import GraspForceController
+
+    ctl = _InterruptingController(GraspForceController(setup.hand, mu=0.5, force_integral_gain=0.0), at=50)
+    log = execute(setup.seq, setup.targets, setup.scene, controller=ctl, progress=False)
+    assert log.meta["interrupted"] is True
+    assert ctl.inner.force_integral_gain == 0.0  # not overridden by the executor
+    with pytest.raises(ConfigError, match="with a controller passed in"):
+        execute(setup.seq, setup.targets, setup.scene, controller=ctl, controller_params={"kp": 1.0}, progress=False)
+    with pytest.raises(ConfigError, match="with a controller passed in"):
+        execute(setup.seq, setup.targets, setup.scene, controller=ctl, force_integral_gain=10.0, progress=False)

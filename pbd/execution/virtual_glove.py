@@ -42,19 +42,25 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from pbd.errors import LayoutError
+from pbd.errors import LayoutError, unknown_choice
+
+if TYPE_CHECKING:
+    from pbd.primitives import Primitive, PrimitiveSequence
+    from pbd.robot import Scene
+    from pbd.sensing import SensorLayout
+    from pbd.targets import ForceTargets
 
 __all__ = ["SPLITS", "VirtualGlove", "make_virtual_glove", "region_weights"]
 
 SPLITS = ("pattern", "link")
 
 
-def _region_gains(layout: Any, region_force: str) -> tuple[dict[str, float], dict[str, float]]:
+def _region_gains(layout: SensorLayout, region_force: str) -> tuple[dict[str, float], dict[str, float]]:
     """The targets' region gain [N/count] and offset [N] (:func:`pbd.targets.tactile.region_gains`)."""
     from pbd.targets.tactile import region_gains
 
@@ -65,7 +71,7 @@ def _region_gains(layout: Any, region_force: str) -> tuple[dict[str, float], dic
     return region_gains(layout)
 
 
-def region_weights(primitive: Any, layout: Any, region_force: str = "total") -> dict[str, float]:
+def region_weights(primitive: Primitive | None, layout: SensorLayout, region_force: str = "total") -> dict[str, float]:
     """Force [N] (human scale) of each active region of a tactile primitive, as the targets compute it.
 
     ``max(0, mean_r * gain_r + offset_r)`` for regions at LowActive/HighActive (or, without
@@ -119,8 +125,8 @@ class VirtualGlove:
 
     def __init__(
         self,
-        scene: Any,
-        sequence: Any = None,
+        scene: Scene,
+        sequence: PrimitiveSequence | None = None,
         *,
         force_scale: float | Mapping[int, float] = 1.0,
         default_scale: float = 1.0,
@@ -130,7 +136,7 @@ class VirtualGlove:
         from pbd.targets.tactile import region_fingers
 
         if split not in SPLITS:
-            raise LayoutError(f"unknown glove split {split!r}; valid: {list(SPLITS)}")
+            raise LayoutError(unknown_choice("glove split", split, SPLITS))
         if isinstance(force_scale, Mapping):
             scales = {int(k): float(v) for k, v in force_scale.items()}
         else:
@@ -265,7 +271,11 @@ class VirtualGlove:
 
 
 def make_virtual_glove(
-    scene: Any, sequence: Any = None, targets: Any = None, *, split: str = "pattern"
+    scene: Scene,
+    sequence: PrimitiveSequence | None = None,
+    targets: ForceTargets | None = None,
+    *,
+    split: str = "pattern",
 ) -> VirtualGlove | None:
     """The glove the hand of ``scene`` wears, or None when the scene's object carries the sensors.
 
@@ -282,8 +292,10 @@ def make_virtual_glove(
     params = getattr(targets, "params", None) or {}
     base = float(params.get(HUMAN_FORCE_SCALE_KEY, 1.0))
     scales: dict[int, float] = {}
-    for pid in getattr(targets, "ids", []) if targets is not None else []:
-        pt = targets.for_primitive(pid)
+    primitive_targets = (
+        [targets.for_primitive(pid) for pid in getattr(targets, "ids", [])] if targets is not None else []
+    )
+    for pid, pt in zip(getattr(targets, "ids", []), primitive_targets, strict=True):
         if pt.kind == "tactile":
             per = float((pt.extra or {}).get("force_scale", 1.0))
             scales[int(pid)] = base * per if per > 0 else base
