@@ -264,7 +264,7 @@ def test_timing_as_a_mapping_plans_the_same_schedule(setup):
 
 
 def test_execution_parameters_are_checked_before_any_step(setup):
-    with pytest.raises(ConfigError, match="ExecutionParams.time_scale must be > 0"):
+    with pytest.raises(ConfigError, match=r"ExecutionParams\.time_scale must be > 0"):
         execute(setup.seq, setup.targets, setup.scene, time_scale=0.0, progress=False)
     with pytest.raises(ConfigError, match="not a whole fraction"):
         execute(setup.seq, setup.targets, setup.scene, params={"control_rate": 300.0}, progress=False)

@@ -22,9 +22,9 @@ def test_transition_timing_defaults_and_validation():
     for name in TransitionTiming.field_names():
         with pytest.raises(ConfigError, match=rf"TransitionTiming\.{name} must be >= 0, got -1"):
             TransitionTiming(**{name: -1.0})
-    with pytest.raises(ConfigError, match="TransitionTiming.ramp must be >= 0, got nan"):
+    with pytest.raises(ConfigError, match=r"TransitionTiming\.ramp must be >= 0, got nan"):
         TransitionTiming(ramp=float("nan"))
-    with pytest.raises(ConfigError, match="TransitionTiming.contact must be a number"):
+    with pytest.raises(ConfigError, match=r"TransitionTiming\.contact must be a number"):
         TransitionTiming(contact="0.4")  # type: ignore[arg-type]
 
 
@@ -41,14 +41,14 @@ def test_execution_params_defaults_and_validation():
     p = ExecutionParams()
     assert (p.time_scale, p.control_rate, p.pad_rate, p.free_motion_gains) == (1.0, 1000.0, None, (3.0, 0.1))
     assert ExecutionParams(free_motion_gains=[2, 0]).free_motion_gains == (2.0, 0.0)  # type: ignore[arg-type]
-    with pytest.raises(ConfigError, match="ExecutionParams.time_scale must be > 0, got 0"):
+    with pytest.raises(ConfigError, match=r"ExecutionParams\.time_scale must be > 0, got 0"):
         ExecutionParams(time_scale=0.0)
-    with pytest.raises(ConfigError, match="ExecutionParams.control_rate must be > 0, got inf"):
+    with pytest.raises(ConfigError, match=r"ExecutionParams\.control_rate must be > 0, got inf"):
         ExecutionParams(control_rate=float("inf"))
-    with pytest.raises(ConfigError, match="ExecutionParams.pad_rate must be > 0, got -30"):
+    with pytest.raises(ConfigError, match=r"ExecutionParams\.pad_rate must be > 0, got -30"):
         ExecutionParams(pad_rate=-30.0)
     for bad in ((3.0,), (3.0, -0.1), (3.0, float("nan")), "3,0.1", (True, 0.1)):
-        with pytest.raises(ConfigError, match="ExecutionParams.free_motion_gains must be two numbers >= 0"):
+        with pytest.raises(ConfigError, match=r"ExecutionParams\.free_motion_gains must be two numbers >= 0"):
             ExecutionParams(free_motion_gains=bad)  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="unknown execution parameter 'rate'; valid: "):
         ExecutionParams.from_mapping({"rate": 500.0})

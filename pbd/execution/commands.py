@@ -6,12 +6,16 @@ import argparse
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pbd._command_io import ROBOT, Arg, command_io
 from pbd.cli_args import integer, number
 from pbd.errors import ConfigError, SceneError
 from pbd.execution.params import HINGE_DAMPING
+
+if TYPE_CHECKING:
+    from pbd.logs import DemoLog
+    from pbd.robot import Scene
 
 __all__ = ["register"]
 
@@ -116,7 +120,7 @@ def _execute(args: argparse.Namespace) -> int:
     if args.targets:  # every file is read before the (slow) hand model is built
         from pbd.targets import ForceTargets
 
-        targets: Any = ForceTargets.load(args.targets)
+        targets: ForceTargets | None = ForceTargets.load(args.targets)
     else:
         targets = None  # embedded in the sequence, or computed below
     hand = load_hand(args.robot)
@@ -196,7 +200,7 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
-def _viewer(log: Any, scene: Any, *, speed: float = 1.0) -> int:
+def _viewer(log: DemoLog, scene: Scene, *, speed: float = 1.0) -> int:
     """Play the log's recorded states in MuJoCo's passive viewer (needs a display)."""
     import time
 
