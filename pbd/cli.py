@@ -68,7 +68,7 @@ COMMAND_MODULES = (
     "pbd.targets_commands",  # targets
     "pbd.execution.commands",  # execute, replay
     "pbd.evaluation.commands",  # evaluate
-    "pbd.pipeline_commands",  # run
+    "pbd.pipeline.commands",  # run
     "pbd.batch.commands",  # batch
     "pbd.viz.commands",  # view
     "pbd.lerobot.commands",  # export lerobot (import lerobot is registered under `import`)
@@ -119,7 +119,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "evaluate an execution log against its demo: force tracking, CFI, grasp health, round trip",
     ),
     "run": (
-        "pbd.pipeline_commands",
+        "pbd.pipeline.commands",
         "the whole pipeline: segment a demo, map to force targets, execute in MuJoCo, evaluate",
     ),
     "batch": ("pbd.batch.commands", "run the pipeline over many logs and settings (resumable)"),

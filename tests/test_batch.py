@@ -342,3 +342,47 @@ def test_items_point_at_their_final_folder_and_report_pass_or_fail(tmp_path):
     assert sorted(float(r["force_rms_rel_target"]) for r in rows) == [0.02, 0.02, 0.03, 0.03]
     agg = _read_csv(out / "aggregate.csv")
     assert agg[0]["passed"] == "2"
+
+
+def test_controller_keys_and_values_checked_against_the_dataclass_before_any_item_runs(tmp_path, capsys):
+    """Issue 16: docs/batch.md swept `kp_posture`, no controller parameter: every item then failed with a
+    TypeError. With the pipeline runner, a [sweep.controller] / [[items]] controller key is checked against
+    ControllerParams when the spec is loaded (one line listing the valid keys), a bad value names field and item."""
+    from pbd.cli import main
+    from pbd.control.params import ControllerParams
+
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    (logs / "s00.h5").write_bytes(b"x")
+    bad = tmp_path / "bad.toml"
+    valid = ", ".join(ControllerParams.field_names())
+    for body, match in (
+        (
+            "[sweep.controller]\nkp_posture = [2.0, 5.0]",
+            f"[sweep.controller]: unknown controller parameter 'kp_posture'; valid: {valid}",
+        ),
+        (
+            "[[items]]\ncontroller = {kp = 0.5, bogus = 1}",
+            "items[0].controller: unknown controller parameter 'bogus'; valid: mu,",
+        ),
+        ("[sweep.controller]\ntorque_fraction = [0.5, 1.5]", "controller.torque_fraction=1.5__"),
+        ("[[items]]\ncontroller = {mu = 0.0}", "controller: ControllerParams.mu must be > 0, got 0.0"),
+    ):
+        bad.write_text(f'inputs = "logs/*.h5"\n{body}\n')
+        with pytest.raises(ConfigError) as err:
+            load_spec(bad)
+        assert match in str(err.value) and str(err.value).startswith(f"{bad}: ")
+        assert main(["batch", str(bad), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+        lines = capsys.readouterr().err.splitlines()
+        assert len(lines) == 1 and match in lines[0]
+        assert not (tmp_path / "out").exists()  # nothing ran, nothing was written
+    bad.write_text('inputs = "logs/*.h5"\n[sweep.controller]\ntorque_fraction = [0.5, 1.5]\n')
+    with pytest.raises(ConfigError, match=r"ControllerParams\.torque_fraction must be > 0 and <= 1, got 1\.5"):
+        load_spec(bad)
+    # the documented example (docs/batch.md, pbd/batch/spec.py) sweeps a real parameter
+    bad.write_text('inputs = "logs/*.h5"\n[sweep.controller]\nkp = [0.3, 0.5]\n')
+    assert [it.params["controller"] for it in load_spec(bad).items] == [{"kp": 0.3}, {"kp": 0.5}]
+    for doc in (HERE.parent / "docs" / "batch.md", HERE.parent / "pbd" / "batch" / "spec.py"):
+        assert "kp_posture = [" not in doc.read_text(encoding="utf-8")
+    # another runner takes its own keys (the engine tests' runner sleeps on `sleep`)
+    assert load_spec(_spec(tmp_path, n_logs=1, body="[sweep.controller]\nsleep = [0.1]\n")).items

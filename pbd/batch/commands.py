@@ -67,6 +67,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``pbd batch`` to ``sub``."""
     p = sub.add_parser(
         "batch",
         help="run the pipeline over many logs and settings (resumable)",

@@ -10,8 +10,8 @@ A spec is a TOML file::
     method = ["cfi"]
     k = [2, 3]
 
-    [sweep.controller]              # controller parameters, also swept as lists
-    kp_posture = [2.0, 5.0]
+    [sweep.controller]              # controller parameters (ControllerParams fields), also swept as lists
+    kp = [0.3, 0.5]
 
 or, instead of (or besides) ``[sweep]``, an explicit list::
 
@@ -19,6 +19,10 @@ or, instead of (or besides) ``[sweep]``, an explicit list::
     input = "logs/s1.h5"            # optional: without it, the item runs over every input
     robot = "trifinger"
     k = 2
+
+With the pipeline runner (the default), every value is checked when the spec is loaded, before
+any item runs: a controller key that is not a field of :class:`pbd.control.params.ControllerParams`
+is refused with the list of valid ones, a bad value with the field and the item.
 
 Every item gets a stable id (input stem + its parameters), so the same spec always names the
 same result folders: that is what makes a rerun resume.
@@ -37,7 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pbd.errors import ConfigError, shorten
+from pbd.errors import ConfigError, shorten, unknown_choice
 
 __all__ = ["PIPELINE_KEYS", "BatchItem", "BatchSpec", "load_spec"]
 
@@ -87,6 +91,7 @@ class BatchSpec:
 
     @property
     def param_columns(self) -> list[str]:
+        """Columns of the items' parameters, in order of first appearance (``controller.<name>`` flattened)."""
         cols: dict[str, None] = {}
         for it in self.items:
             for k in it.flat_params():
@@ -161,11 +166,36 @@ def _check_pipeline_values(params: dict[str, Any], where: str) -> None:
                 raise ConfigError(f"{where}: unknown robot {shorten(robot)}; known robots: {names} (or a .toml path)")
 
 
+def _check_controller_keys(raw: dict[str, Any], where: str) -> None:
+    """Refuse a ``[sweep.controller]`` or ``[[items]] controller`` key that is no controller parameter."""
+    from pbd.control.params import ControllerParams
+
+    sweep = raw.get("sweep")
+    if isinstance(sweep, dict) and isinstance(sweep.get("controller"), dict):
+        ControllerParams.check_keys(list(sweep["controller"]), where=f"{where}: [sweep.controller]")
+    for i, entry in enumerate(raw.get("items") or []):
+        if isinstance(entry, dict) and isinstance(entry.get("controller"), dict):
+            ControllerParams.check_keys(list(entry["controller"]), where=f"{where}: items[{i}].controller")
+
+
+def _check_controller_values(params: dict[str, Any], where: str) -> None:
+    """Refuse an item's controller values that :class:`ControllerParams` rejects (message names field and item)."""
+    from pbd.control.params import ControllerParams
+
+    if not params.get("controller"):
+        return
+    try:
+        ControllerParams.from_mapping(params["controller"], where=where)
+    except ConfigError as exc:
+        text = str(exc)
+        raise ConfigError(text if text.startswith(where) else f"{where}: {text}") from None
+
+
 def spec_from_dict(raw: dict[str, Any], *, base: Path, where: str = "batch spec") -> BatchSpec:
     """Expand a spec mapping (as read from TOML) into items."""
     unknown = set(raw) - _TOP_KEYS
     if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)}; valid keys are {sorted(_TOP_KEYS)}")
+        raise ConfigError(unknown_choice("key", sorted(unknown), sorted(_TOP_KEYS), where=where))
     if "inputs" not in raw:
         raise ConfigError(f"{where}: missing 'inputs' (a glob of demo logs, e.g. inputs = \"logs/*.h5\")")
     patterns = raw["inputs"] if isinstance(raw["inputs"], list) else [raw["inputs"]]
@@ -239,8 +269,10 @@ def spec_from_dict(raw: dict[str, Any], *, base: Path, where: str = "batch spec"
 
     runner = runner_target(raw.get("runner", DEFAULT_RUNNER), f"{where}: key 'runner'")
     if runner == known_runners()[DEFAULT_RUNNER]:
+        _check_controller_keys(raw, where)
         for it in items:
             _check_pipeline_values(it.params, f"{where}: item {it.item}")
+            _check_controller_values(it.params, f"{where}: item {it.item}: controller")
     return BatchSpec(path=None, inputs=inputs, items=items, seed=seed, runner=runner, raw=raw)
 
 

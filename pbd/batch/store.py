@@ -51,6 +51,7 @@ ItemResult = dict[str, Any]
 
 
 def item_dir(out_dir: str | os.PathLike[str], item: str) -> Path:
+    """The result folder of ``item``: ``OUT/items/<item>``."""
     return Path(out_dir) / "items" / item
 
 

@@ -17,6 +17,7 @@ REPORT_FILES = ("report.json", "report.md", "*.png")
 
 
 def register(subparsers: Any) -> None:
+    """Add ``pbd evaluate`` to ``subparsers``."""
     p = subparsers.add_parser(
         "evaluate",
         help="evaluate an execution log against its demo: force tracking, CFI, grasp health, round trip",

@@ -36,6 +36,7 @@ from pbd.errors import ModelFormatError
 from pbd.evaluation.cfi_fidelity import cfi_fidelity
 from pbd.evaluation.creep import object_creep
 from pbd.evaluation.grasp_health import grasp_health
+from pbd.evaluation.markdown import render_markdown
 from pbd.evaluation.roundtrip import roundtrip
 from pbd.evaluation.tracking import force_tracking
 
@@ -105,52 +106,29 @@ def check_same_device(exec_log: Any, sequence: Any, demo_log: Any = None, inputs
             )
 
 
-def evaluate(
-    exec_log: Any,
-    sequence: Any,
-    *,
-    model: Any = None,
-    targets: Any = None,
-    demo_log: Any = None,
-    settle_window: float = 0.25,
-    band: float = 0.05,
-    inputs: dict[str, Any] | None = None,
-    wall_time_s: float | None = None,
+def _targets_of(exec_log: Any, sequence: Any, targets: Any) -> Any:
+    """``targets``, else the ones embedded in ``sequence``, else those the execution recorded (or None)."""
+    if targets is not None:
+        return targets
+    embedded = sequence.targets if sequence.targets is not None else exec_log.meta.get("targets")
+    if embedded is None:
+        return None
+    from pbd.targets import ForceTargets
+
+    return ForceTargets.from_dict(embedded)
+
+
+def _summary(
+    meta: dict[str, Any],
+    figures: dict[str, Any],
+    rt: dict[str, Any] | None,
+    wall_time_s: float | None,
 ) -> dict[str, Any]:
-    """All evaluation figures of one execution, as the report dict (figures not drawn yet).
-
-    Parameters
-    ----------
-    exec_log : DemoLog
-        Execution log from :func:`pbd.execution.execute`.
-    sequence : PrimitiveSequence
-        The demo's primitives and segments.
-    model : fitted segmenter, optional
-        The demo's segmenter (``predict_log``); without it the round trip is skipped.
-    targets : ForceTargets, optional
-        Default: ``sequence.targets`` if embedded, else the targets the execution recorded
-        (``exec_log.meta["targets"]``).
-    demo_log : DemoLog, optional
-        The demo (its frame times draw the demo strip of the segmentation figure).
-    wall_time_s : float, optional
-        Wall time of the whole pipeline [s]; default the execution's.
-    """
-    check_same_device(exec_log, sequence, demo_log, inputs)
-    if targets is None:
-        embedded = sequence.targets if sequence.targets is not None else exec_log.meta.get("targets")
-        if embedded is not None:
-            from pbd.targets import ForceTargets
-
-            targets = ForceTargets.from_dict(embedded)
-    meta = exec_log.meta
-    tracking = force_tracking(exec_log, settle_window=settle_window, band=band)
-    cfi = cfi_fidelity(exec_log, sequence, targets, settle_window=settle_window)
-    grasp = grasp_health(exec_log, settle_window=settle_window)
-    creep = object_creep(exec_log, settle_window=settle_window)
-    rt = roundtrip(exec_log, sequence, model) if model is not None else None
+    """The report's ``summary``: the headline figure of every part (``figures``: tracking, cfi, grasp, creep)."""
+    tracking, cfi, grasp, creep = (figures[k] for k in ("tracking", "cfi", "grasp", "creep"))
     exec_wall = _num(meta.get("wall_time_s"))
     worst = (tracking["pairs"].get("measured_vs_target") or {}).get("worst_at") or {}
-    summary = {
+    return {
         "robot": meta.get("robot"),
         "fixture": meta.get("fixture"),
         "force_rms_rel_target": tracking["force_rms_rel_target"],
@@ -182,6 +160,10 @@ def evaluate(
         "realtime_factor": _num(meta.get("realtime_factor")),
         "interrupted": bool(meta.get("interrupted", False)),
     }
+
+
+def _checks(summary: dict[str, Any]) -> dict[str, bool]:
+    """Pass/fail of every done-means check (:data:`THRESHOLDS`) on a report's ``summary``."""
     checks = {
         "force_rms_rel_target": summary["force_rms_rel_target"] <= THRESHOLDS["force_rms_rel_target"],
         "force_rms_rel_steady": summary["force_rms_rel_steady"] <= THRESHOLDS["force_rms_rel_steady"],
@@ -193,27 +175,86 @@ def evaluate(
         "wall_time_s": summary["wall_time_s"] <= THRESHOLDS["wall_time_s"],
         "complete": not summary["interrupted"],
     }
+    return {k: bool(v) for k, v in checks.items()}
+
+
+def _figure_inputs(sequence: Any, demo_log: Any) -> tuple[dict[str, Any] | None, dict[Any, str]]:
+    """What the figures need besides the report: the demo's label strip and the primitives' names."""
     demo_strip = None
     if demo_log is not None:
         demo_strip = {"time": demo_log.time.tolist(), "labels": sequence.frame_labels(demo_log.time).tolist()}
-    names = {}
+    names: dict[Any, str] = {}
     try:
         from pbd.segmentation.plot import primitive_names
 
         names = primitive_names(sequence)
     except Exception:  # a sequence without primitives' kinds: the strips say "primitive <id>"
         names = {}
+    return demo_strip, names
+
+
+def evaluate(
+    exec_log: Any,
+    sequence: Any,
+    *,
+    model: Any = None,
+    targets: Any = None,
+    demo_log: Any = None,
+    settle_window: float = 0.25,
+    band: float = 0.05,
+    inputs: dict[str, Any] | None = None,
+    wall_time_s: float | None = None,
+) -> dict[str, Any]:
+    """All evaluation figures of one execution, as the report dict (figures not drawn yet).
+
+    Parameters
+    ----------
+    exec_log : DemoLog
+        Execution log from :func:`pbd.execution.execute`.
+    sequence : PrimitiveSequence
+        The demo's primitives and segments.
+    model : fitted segmenter, optional
+        The demo's segmenter (``predict_log``); without it the round trip is skipped.
+    targets : ForceTargets, optional
+        Default: ``sequence.targets`` if embedded, else the targets the execution recorded
+        (``exec_log.meta["targets"]``).
+    demo_log : DemoLog, optional
+        The demo (its frame times draw the demo strip of the segmentation figure).
+    settle_window : float
+        Start of each hold left out of the steady windows [s].
+    band : float
+        Relative band of the settling time (:func:`pbd.evaluation.force_tracking`).
+    inputs : dict, optional
+        The files and settings the report names (``execution``, ``demo``, ``primitives``, ...).
+    wall_time_s : float, optional
+        Wall time of the whole pipeline [s]; default the execution's.
+
+    Returns
+    -------
+    dict
+        The report (schema :data:`REPORT_SCHEMA`), with the private keys :func:`write_report` draws from.
+    """
+    check_same_device(exec_log, sequence, demo_log, inputs)
+    targets = _targets_of(exec_log, sequence, targets)
+    meta = exec_log.meta
+    parts = {
+        "tracking": force_tracking(exec_log, settle_window=settle_window, band=band),
+        "cfi": cfi_fidelity(exec_log, sequence, targets, settle_window=settle_window),
+        "grasp": grasp_health(exec_log, settle_window=settle_window),
+        "creep": object_creep(exec_log, settle_window=settle_window),
+    }
+    rt = roundtrip(exec_log, sequence, model) if model is not None else None
+    summary = _summary(meta, parts, rt, wall_time_s)
+    checks = _checks(summary)
+    demo_strip, names = _figure_inputs(sequence, demo_log)
     return {
         "schema": REPORT_SCHEMA,
         "inputs": dict(inputs or {}),
         "thresholds": dict(THRESHOLDS),
         "summary": summary,
-        "checks": {k: bool(v) for k, v in checks.items()},
+        "checks": checks,
         "passed": bool(all(checks.values())),
-        "tracking": tracking,
-        "cfi": cfi,
-        "grasp": grasp,
-        "creep": creep,
+        **parts,
         "roundtrip": rt,
         "execution": {
             "time_scale": meta.get("time_scale"),
@@ -223,214 +264,6 @@ def evaluate(
         "_demo_strip": demo_strip,
         "_primitive_names": names,
     }
-
-
-def _fmt(x: Any, spec: str = ".3g", pct: bool = False) -> str:
-    if x is None:
-        return "—"
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    if isinstance(x, int | float) and not math.isfinite(float(x)):
-        return "—"
-    if pct:
-        return f"{100 * float(x):.2f} %"
-    return format(x, spec) if isinstance(x, int | float) else str(x)
-
-
-_PAIR_TEXT = {
-    "measured_vs_target": "measured vs target",
-    "commanded_vs_target": "commanded vs target",
-    "measured_vs_commanded": "measured vs commanded",
-}
-
-_PAIRS_EXPLAINED = (
-    "Each force error compares a pair of contact forces over the steady windows (holds less their first "
-    "{settle} s): the RMS of ‖a − b‖ relative to the RMS magnitude of the reference b. "
-    "**measured vs target** (‖f_meas − f*‖ / ‖f*‖, the headline and the pass/fail figure): what the robot "
-    "delivered against the plan; **commanded vs target** (‖f_cmd − f*‖ / ‖f*‖): what the plan's reachability "
-    "and the torque limits cost (the QP could not ask for the target); **measured vs commanded** "
-    "(‖f_meas − f_cmd‖ / ‖f_cmd‖): what the controller and the simulated contact cost."
-)
-
-
-def _deg(x: Any) -> Any:
-    return None if x is None or not math.isfinite(float(x)) else float(np.degrees(x))
-
-
-def _milli(x: Any) -> Any:
-    return None if x is None or not math.isfinite(float(x)) else 1e3 * float(x)
-
-
-def _pct_threshold(th: dict[str, Any], key: str, sign: str = "≤") -> str:
-    return f"{sign} {100 * th[key]:.0f} %" if key in th else ""
-
-
-def render_markdown(report: dict[str, Any], figures: dict[str, str]) -> str:
-    """The human-readable report (Markdown) of a report dict (``pbd.report/1`` or ``/2``) and its figure files."""
-    s = report["summary"]
-    c = report["checks"]
-    th = report["thresholds"]
-    inp = report.get("inputs", {})
-    tracking = report.get("tracking", {})
-    ok = lambda key: ("✅" if c.get(key) else "❌") if key in c else ""  # noqa: E731
-    worst = ""
-    if s.get("force_worst_contact") is not None:
-        worst = f" ({s['force_worst_contact']}, primitive {s.get('force_worst_primitive')})"
-    lines = [
-        f"# Execution report — {s.get('robot')} ({s.get('fixture')} object)",
-        "",
-        f"Demo: `{inp.get('demo', '?')}` · primitives: `{inp.get('primitives', '?')}` · execution: "
-        f"`{inp.get('execution', '?')}` · method: {inp.get('method', '?')}",
-        "",
-        f"**Overall: {'PASS' if report['passed'] else 'FAIL'}**"
-        + ("" if report["passed"] else f" — failed: {', '.join(k for k, v in c.items() if not v)}"),
-        "",
-        "| figure | value | threshold | |",
-        "|---|---|---|---|",
-    ]
-    if "force_rms_rel_target" in s:
-        lines += [
-            f"| force error, measured vs target (worst contact × primitive) | "
-            f"{_fmt(s['force_rms_rel_target'], pct=True)}{worst} "
-            f"(worst absolute {_fmt(s.get('force_rms_abs_target'))} N)"
-            f" | {_pct_threshold(th, 'force_rms_rel_target')} | {ok('force_rms_rel_target')} |",
-            f"| force error, commanded vs target (plan + torque limits) | "
-            f"{_fmt(s.get('force_rms_rel_cmd_target'), pct=True)} | | |",
-        ]
-    lines += [
-        f"| force error, measured vs commanded (controller) | {_fmt(s['force_rms_rel_steady'], pct=True)} "
-        f"(worst absolute {_fmt(s['force_rms_abs_steady'])} N) | {_pct_threshold(th, 'force_rms_rel_steady')} | "
-        f"{ok('force_rms_rel_steady')} |",
-        f"| robot CFI (fingertips) vs target, worst primitive | {_fmt(s['cfi_rel_error_max'], pct=True)} | "
-        f"{_pct_threshold(th, 'cfi_rel_error_max')} | {ok('cfi_rel_error_max')} |",
-        f"| robot CFI (pads) vs target, worst primitive | {_fmt(s['cfi_rel_error_pads_max'], pct=True)} | | |",
-        "| robot CFI (pads) vs the targets' normal components | "
-        f"{_fmt(s.get('cfi_rel_error_pads_normal_max'), pct=True)} | | |",
-        f"| robot CFI (fingertips) vs human, worst primitive | {_fmt(s['cfi_rel_error_human_max'], pct=True)} | | |",
-        f"| round-trip frame agreement | {_fmt(s['roundtrip_agreement'], pct=True)} | "
-        f"{_pct_threshold(th, 'roundtrip_agreement', '≥')} | {ok('roundtrip_agreement')} |",
-        f"| same primitive order | {_fmt(s['same_order'])} | yes | {ok('same_order')} |",
-        f"| QP fallbacks | {s['fallbacks']} | 0 | {ok('no_fallback')} |",
-        f"| non-finite torques | {s['nonfinite_torques']} | 0 | {ok('no_nonfinite_torque')} |",
-        f"| wall time | {_fmt(s['wall_time_s'], '.1f')} s | ≤ {th.get('wall_time_s', float('nan')):.0f} s | "
-        f"{ok('wall_time_s')} |",
-        f"| real-time factor (execution) | {_fmt(s['realtime_factor'], '.2f')} | | |",
-        f"| settling time after transitions (max) | {_fmt(s['settling_time_max_s'], '.3f')} s | | |",
-        f"| torque saturation (share of steps) | {_fmt(s['torque_saturation_fraction'], pct=True)} | | |",
-    ]
-    if "object_creep_speed_m_s" in s:
-        lines.append(
-            f"| object creep during holds (worst hold) | {_fmt(_milli(s['object_creep_speed_m_s']), '.3f')} mm/s"
-            f" / {_fmt(_deg(s.get('object_creep_rate_rad_s')), '.3f')} °/s | | |"
-        )
-    lines += [
-        f"| object drift / rotation during holds | {_fmt(_milli(s['object_drift_m']), '.2f')} mm"
-        f" / {_fmt(_deg(s['object_rotation_rad']), '.2f')}° | | |",
-        f"| contact slip during holds (max) | {_fmt(_milli(s['slip_m']), '.2f')} mm | | |",
-        f"| lost contacts during holds (events) | {s['lost_contact_events']} | | |",
-        "",
-    ]
-    if s.get("interrupted"):
-        lines += ["> The execution was interrupted (Ctrl-C): figures cover the recorded part only.", ""]
-    lines += ["## Force tracking", ""]
-    if "force_tracking" in figures:
-        lines += [f"![force tracking]({figures['force_tracking']})", ""]
-    pairs = tracking.get("pairs")
-    if pairs:
-        lines += [_PAIRS_EXPLAINED.format(settle=tracking.get("settle_window_s", 0.25)), ""]
-        names = [n for n in _PAIR_TEXT if n in pairs]
-        lines += [
-            "### Steady state per primitive and contact",
-            "",
-            "| primitive | contact | target RMS [N] | " + " | ".join(_PAIR_TEXT[n] for n in names) + " |",
-            "|---|---|---|" + "---|" * len(names),
-        ]
-        ref = pairs.get("measured_vs_target") or pairs[names[0]]
-        for pid in ref["steady"]:
-            contacts: list[str] = []
-            for n in names:
-                for name in pairs[n]["steady"].get(pid, {}).get("contacts", {}):
-                    if name not in contacts:
-                        contacts.append(name)
-            for name in contacts:
-                tgt = pairs.get("measured_vs_target", {}).get("steady", {}).get(pid, {}).get("contacts", {}).get(name)
-                cells = []
-                for n in names:
-                    st = pairs[n]["steady"].get(pid, {}).get("contacts", {}).get(name, {})
-                    cells.append(f"{_fmt(st.get('rms_rel'), pct=True)} ({_fmt(st.get('rms_abs'))} N)")
-                lines.append(f"| {pid} | {name} | {_fmt((tgt or {}).get('ref_rms'))} | " + " | ".join(cells) + " |")
-    else:  # a pbd.report/1 report: measured vs commanded only
-        lines += [
-            "### Steady state per primitive (measured vs commanded)",
-            "",
-            "| primitive | fingertip | RMS [N] | max [N] | RMS rel | cmd RMS [N] |",
-            "|---|---|---|---|---|---|",
-        ]
-        for pid, p in tracking.get("steady", {}).items():
-            for tip, st in p["fingertips"].items():
-                lines.append(
-                    f"| {pid} | {tip} | {_fmt(st.get('rms_abs'))} | {_fmt(st.get('max_abs'))} | "
-                    f"{_fmt(st.get('rms_rel'), pct=True)} | {_fmt(st.get('cmd_rms'))} |"
-                )
-    lines += [
-        "",
-        "### Transitions (measured vs commanded)",
-        "",
-        "| into primitive | at [s] | worst RMS rel | settling time [s] |",
-        "|---|---|---|---|",
-    ]
-    for tr in tracking.get("transitions", []):
-        stats = tr.get("contacts", tr.get("fingertips", {}))
-        worst_tr = max((v.get("rms_rel", float("nan")) for v in stats.values()), default=float("nan"))
-        lines.append(
-            f"| {tr['primitive']} | {tr['hold_start']:.2f} | {_fmt(worst_tr, pct=True)} | "
-            f"{_fmt(tr['settling_time_s'], '.3f')} |"
-        )
-    creep = report.get("creep")
-    if creep and creep.get("per_hold"):
-        lines += [
-            "",
-            "### Object creep during holds",
-            "",
-            "Least-squares slope of the object's position and rotation over each steady window.",
-            "",
-            "| primitive | hold [s] | speed [mm/s] | rotation rate [°/s] |",
-            "|---|---|---|---|",
-        ]
-        for h in creep["per_hold"]:
-            lines.append(
-                f"| {h['primitive']} | {h['start']:.2f}–{h['end']:.2f} | {_fmt(_milli(h['speed_m_s']), '.3f')} | "
-                f"{_fmt(_deg(h['rate_rad_s']), '.3f')} |"
-            )
-    lines += ["", "## Contact force index", ""]
-    if "cfi" in figures:
-        lines += [f"![CFI human vs robot]({figures['cfi']})", ""]
-    lines += [
-        "| primitive | tips vs target | pads vs target | tips vs human | pads vs human |",
-        "|---|---|---|---|---|",
-    ]
-    for pid, e in report["cfi"]["per_primitive"].items():
-        lines.append(
-            f"| {pid} | {_fmt(e.get('rel_error_fingertips_vs_target'), pct=True)} | "
-            f"{_fmt(e.get('rel_error_pads_vs_target'), pct=True)} | "
-            f"{_fmt(e.get('rel_error_fingertips_vs_human'), pct=True)} | "
-            f"{_fmt(e.get('rel_error_pads_vs_human'), pct=True)} |"
-        )
-    lines += ["", "## Round trip (execution re-segmented with the demo's model)", ""]
-    if "segmentation" in figures:
-        lines += [f"![segmentation strips]({figures['segmentation']})", ""]
-    rt = report.get("roundtrip")
-    if rt:
-        lines += [
-            f"Demo order {rt['order_demo']}, execution order {rt['order_execution']}; "
-            f"frame agreement {_fmt(rt['agreement'], pct=True)}.",
-            "",
-        ]
-    else:
-        lines += ["No segmentation model given: round trip skipped.", ""]
-    if "video" in figures:
-        lines += ["## Video", "", f"[{figures['video']}]({figures['video']})", ""]
-    return "\n".join(lines) + "\n"
 
 
 def write_report(

@@ -37,6 +37,7 @@ class Window:
     index: int
 
     def mask(self, t: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Frames of ``t`` (T,) [s] inside the window, ``start <= t < end`` (T,)."""
         return (t >= self.start) & (t < self.end)
 
 

@@ -7,8 +7,7 @@ import sys
 from typing import Any
 
 from pbd._command_io import ROBOT, Arg, OutDir, command_io
-from pbd.cli_args import number, seed
-from pbd.errors import shorten
+from pbd.cli_args import integer, number, seed
 
 __all__ = ["register"]
 
@@ -36,6 +35,7 @@ def _demo_files(value: Any, args: argparse.Namespace) -> list[Any]:
 
 
 def register(subparsers: Any) -> None:
+    """Add ``pbd run`` to ``subparsers``."""
     p = subparsers.add_parser(
         "run",
         help="the whole pipeline: segment a demo, map to force targets, execute in MuJoCo, evaluate",
@@ -46,7 +46,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("demo", nargs="?", help="demo log (.h5); default the embedded screw demo (demos/screw.h5)")
     p.add_argument("--robot", default="allegro_right", help="robot name or TOML path (default allegro_right)")
     p.add_argument("--method", default="cfi", choices=("cfi", "raw", "tactile"), help="segmentation method")
-    p.add_argument("--k", type=_k, default="2", help="number of primitives, or 'auto' (default 2)")
+    p.add_argument(
+        "--k", type=integer(1, words=("auto",)), default="2", help="number of primitives, or 'auto' (default 2)"
+    )
     p.add_argument("--model", help="use this fitted segmentation model (JSON) instead of fitting one")
     p.add_argument("--out", default="pbd_run", help="output folder (default ./pbd_run)")
     p.add_argument(
@@ -79,19 +81,6 @@ def register(subparsers: Any) -> None:
     )
 
 
-def _k(value: str) -> int | str:
-    """``--k``: a whole number >= 1 or 'auto'."""
-    if value == "auto":
-        return value
-    try:
-        k = int(value)
-    except ValueError:
-        k = 0
-    if k < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1 or 'auto', got {shorten(value)}")
-    return k
-
-
 def _run(args: argparse.Namespace) -> int:
     from pbd.pipeline import run_pipeline
 
@@ -115,6 +104,11 @@ def _run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt as exc:
         print(f"pbd run: {exc or 'interrupted'}", file=sys.stderr)
         return 130
+    return _print_summary(s, args)
+
+
+def _print_summary(s: dict[str, Any], args: argparse.Namespace) -> int:
+    """Print the outputs and the headline figures of a run; the exit status (1 when it failed its thresholds)."""
 
     def pct(x: Any) -> str:
         return "—" if x is None or x != x else f"{100 * x:.2f} %"
