@@ -16,6 +16,7 @@ import pytest
 
 from pbd import cli
 from pbd.cli import COMMANDS, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, build_parser, main
+from pbd.cli_args import OptionType
 
 ROOT = Path(__file__).resolve().parent.parent
 HEAVY = ("numpy", "h5py", "mujoco", "pinocchio", "matplotlib", "scipy", "sklearn", "pyarrow", "rerun", "hmmlearn")
@@ -202,6 +203,85 @@ def test_bad_option_value_names_the_option_and_the_text_given(capsys, tmp_path, 
         assert "got '777" in line and "…" in line
     assert len(line) < 400
     assert not list(tmp_path.iterdir())
+
+
+def _decimal(x: float) -> str:
+    """``x`` as plain decimal text (argparse takes ``-0.000001000`` for a negative number, not ``-1e-06``)."""
+    return f"{x:.9f}" if abs(x) < 1e6 else f"{x:.1f}"
+
+
+def _bound_cases() -> list[tuple[list[str], str, int, str, bool]]:
+    """(command words, option, nargs, text, accepted) at each bound of every option typed by pbd.cli_args.
+
+    A closed bound is accepted and the value just outside it refused; an open bound is refused and
+    the value just inside it accepted (whole numbers: the bound and one past it).
+    """
+    cases = []
+    for words, parser in LEAVES:
+        for action in parser._actions:
+            bounds = getattr(action.type, "bounds", None)
+            if not (action.option_strings and isinstance(action.type, OptionType) and bounds is not None):
+                continue
+            nargs = action.nargs if isinstance(action.nargs, int) else 1
+            for bound, is_open, side in ((bounds.low, bounds.low_open, -1), (bounds.high, bounds.high_open, 1)):
+                if bound is None:
+                    continue
+                if bounds.integer:
+                    pairs = [(str(int(bound)), True), (str(int(bound) + side), False)]
+                else:
+                    step = 1e-6 * max(1.0, abs(bound))
+                    at, past = (
+                        (f"{bound:g}", not is_open),
+                        (_decimal(bound + (-side if is_open else side) * step), is_open),
+                    )
+                    pairs = [at, past]
+                cases += [(words, action.option_strings[-1], nargs, text, ok) for text, ok in pairs]
+    return cases
+
+
+BOUNDS = _bound_cases()
+
+
+def _with_required(words: list[str], parser: argparse.ArgumentParser, option: str, nargs: int, text: str) -> list[str]:
+    """``pbd WORDS`` with a placeholder for every required argument, then ``OPTION TEXT`` (``nargs`` times)."""
+    positionals: list[str] = []
+    required: list[str] = []
+    for action in parser._actions:
+        placeholder = str(next(iter(action.choices))) if action.choices else "x"
+        if not action.option_strings and action.nargs not in ("?", "*"):
+            positionals += [placeholder] * (action.nargs if isinstance(action.nargs, int) else 1)
+        elif action.option_strings and action.required and option not in action.option_strings:
+            required += [action.option_strings[-1], placeholder]
+    return [*words, *positionals, *required, option, *([text] * nargs)]
+
+
+def test_every_bounded_option_is_probed_at_its_bounds():
+    """The bound cases are generated from the parsers: each option typed by pbd.cli_args with bounds is in them."""
+    probed = {(" ".join(w), o) for w, o, *_ in BOUNDS}
+    assert len(probed) >= 30
+    assert {("run", "--k"), ("run", "--time-scale"), ("batch", "--workers"), ("synth", "--seed")} <= probed
+
+
+@pytest.mark.parametrize(
+    ("words", "option", "nargs", "text", "accepted"),
+    BOUNDS,
+    ids=[f"{' '.join(w)} {o}={t}" + ("" if ok else " refused") for w, o, _, t, ok in BOUNDS],
+)
+def test_numeric_option_at_its_bounds(capsys, tmp_path, words, option, nargs, text, accepted):
+    """Issue 16: one test per numeric option at its bounds (parse only; no command runs)."""
+    parser = build_parser([words[0]])
+    sub = dict((tuple(w), p) for w, p in LEAVES)[tuple(words)]
+    argv = _with_required(words, sub, option, nargs, text)
+    if accepted:
+        args = parser.parse_args(argv)
+        action = next(a for a in sub._actions if option in a.option_strings)
+        value = getattr(args, action.dest)
+        expected = action.type(text)
+        assert value == ([expected] * nargs if nargs > 1 else expected)
+    else:
+        line = _one_error_line(capsys, argv)
+        assert f"argument {option}: expected " in line and f"got '{text}'" in line
+        assert not list(tmp_path.iterdir())
 
 
 @pytest.mark.parametrize(

@@ -147,3 +147,23 @@ def test_evaluate_exits_1_when_the_evaluation_fails(short_run, short_demo, tmp_p
     # the same execution against its own targets passes: exit status 0
     assert main([*argv, "-o", str(tmp_path / "again")]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_controller_params_checked_against_the_dataclass_before_any_work(tmp_path):
+    """Issue 16: the pipeline validates its controller parameters with ControllerParams before reading the demo."""
+    from pbd.control.params import ControllerParams
+    from pbd.errors import ConfigError
+    from pbd.pipeline.run import _controller_overrides
+
+    out = tmp_path / "o"
+    with pytest.raises(ConfigError, match="controller_params: unknown controller parameter 'kp_posture'; valid: mu, "):
+        run_pipeline(tmp_path / "missing.h5", out_dir=out, controller_params={"kp_posture": 2.0})
+    with pytest.raises(ConfigError, match=r"ControllerParams\.kp must be >= 0, got -1"):
+        run_pipeline(tmp_path / "missing.h5", out_dir=out, controller_params={"kp": -1})
+    with pytest.raises(ConfigError, match="controller parameters must be a table"):
+        run_pipeline(tmp_path / "missing.h5", out_dir=out, controller_params=[("kp", 1.0)])  # type: ignore[arg-type]
+    assert not out.exists()
+    # a mapping overrides what it names (the execution keeps its own friction and posture); an instance is complete
+    assert _controller_overrides({"kp": 0.5, "force_gain": 1}) == {"kp": 0.5, "force_gain": 1}
+    assert _controller_overrides(None) is None
+    assert _controller_overrides(ControllerParams(kp=0.5)) == ControllerParams(kp=0.5).as_dict()
