@@ -5,6 +5,8 @@ output files and which are output folders (with the files it writes there)::
 
     p.set_defaults(func=command_io(_execute, inputs=("primitives", "targets", ROBOT), outputs=("output", "video")))
 
+(``ROBOT``, :data:`pbd._robot_input.ROBOT`: a robot name stands for its TOML and URDF.)
+
 Before the command does any work, :func:`check_io` compares every output (and every file an
 output folder will receive) with every input, resolved (symlinks, ``..``, relative paths) and
 by identity (``st_dev``/``st_ino``: hard links), and with every other output; a clash is an
@@ -28,7 +30,7 @@ from typing import Any
 
 from pbd.errors import OutputExistsError
 
-__all__ = ["ROBOT", "Arg", "OutDir", "check_io", "check_writable", "command_io", "robot_files", "same_file"]
+__all__ = ["Arg", "OutDir", "check_io", "check_writable", "command_io", "same_file"]
 
 
 @dataclass(frozen=True)
@@ -71,35 +73,6 @@ class OutDir:
 
     def patterns(self, args: argparse.Namespace) -> tuple[str, ...]:
         return self.files + tuple(self.extra(args) if self.extra else ())
-
-
-def robot_files(value: Any, args: argparse.Namespace | None = None) -> list[Path]:
-    """A robot name or TOML path -> its TOML file (and URDF, when the TOML parses)."""
-    if not value:
-        return []
-    text = str(value)
-    path = Path(text)
-    if not path.is_file():
-        try:
-            from pbd.robot.config import _config_paths
-
-            path = _config_paths().get(text, path)
-        except Exception:
-            return []
-    if not path.is_file():
-        return []
-    files = [path]
-    try:
-        from pbd.robot.config import parse_robot_config
-
-        files.append(Path(parse_robot_config(path).urdf_path))
-    except Exception:
-        pass
-    return files
-
-
-ROBOT = Arg("robot", robot_files)
-"""The ``--robot`` argument: a name stands for its shipped TOML (and URDF)."""
 
 
 def same_file(a: Path, b: Path) -> bool:

@@ -6,7 +6,8 @@ import argparse
 import math
 from typing import Any
 
-from pbd._command_io import ROBOT, command_io
+from pbd._command_io import command_io
+from pbd._robot_input import ROBOT
 from pbd.cli_args import integer, number, number_list, seed
 from pbd.errors import ConfigError, shorten
 

@@ -7,7 +7,8 @@ import os
 
 import pytest
 
-from pbd._command_io import ROBOT, Arg, OutDir, check_io, command_io, same_file
+from pbd._command_io import Arg, OutDir, check_io, command_io, same_file
+from pbd._robot_input import ROBOT
 from pbd.errors import ConfigError, OutputExistsError, PbdError
 
 

@@ -12,7 +12,8 @@ import argparse
 import math
 from typing import Any
 
-from pbd._command_io import ROBOT, command_io
+from pbd._command_io import command_io
+from pbd._robot_input import ROBOT
 from pbd.cli_args import integer, number
 
 __all__ = ["SCHEMA", "register"]

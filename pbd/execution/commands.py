@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pbd._command_io import ROBOT, Arg, command_io
+from pbd._command_io import Arg, command_io
+from pbd._robot_input import ROBOT
 from pbd.cli_args import integer, number
 from pbd.errors import ConfigError, SceneError
 from pbd.pipeline import HINGE_DAMPING

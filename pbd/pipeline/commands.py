@@ -6,7 +6,8 @@ import argparse
 import sys
 from typing import Any
 
-from pbd._command_io import ROBOT, Arg, OutDir, command_io
+from pbd._command_io import Arg, OutDir, command_io
+from pbd._robot_input import ROBOT
 from pbd.cli_args import integer, number, seed
 
 __all__ = ["register"]

@@ -29,7 +29,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from pbd._io import check_output_path
 from pbd.errors import ConfigError, LogFormatError, OutputExistsError
 from pbd.pipeline.execution_settings import HINGE_DAMPING, check_execution_args, check_execution_length
 
@@ -87,6 +86,8 @@ class _Plan:
 
 def _check_outputs(out: Path, overwrite: bool, video: bool, rrd: bool = False) -> None:
     """Refuse, before any work, an ``out`` that is a file or holds outputs (without ``overwrite``)."""
+    from pbd._io import check_output_path
+
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"{out}: exists and is not a folder; give a folder for the outputs")
     names = list(OUTPUT_FILES) + (["exec.mp4"] if video else []) + (["exec.rrd"] if rrd else [])

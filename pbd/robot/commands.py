@@ -16,9 +16,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from pbd._command_io import Arg, command_io, robot_files
+from pbd._command_io import Arg, command_io
 from pbd.cli_args import integer
 from pbd.errors import RobotModelError
+from pbd.robot.files import robot_files
 
 __all__ = ["register"]
 
