@@ -44,8 +44,12 @@ class Params:
             raise ConfigError(unknown_choice(cls.what, unknown if len(unknown) > 1 else unknown[0], valid, where=where))
 
     @classmethod
-    def from_mapping(cls, mapping: Mapping[str, Any] | None, *, where: str | None = None) -> Self:
-        """An instance from ``mapping`` (missing keys take their defaults; unknown keys are refused)."""
+    def from_mapping(cls, mapping: Mapping[str, Any] | Self | None, *, where: str | None = None) -> Self:
+        """An instance from ``mapping`` (missing keys take their defaults; unknown keys are refused).
+
+        An instance of the class is returned as it is; ``None`` gives the defaults. ``where`` (the
+        file and table, the option) prefixes the message of an unknown key or a mapping that is not one.
+        """
         if mapping is None:
             return cls()
         if isinstance(mapping, cls):

@@ -15,6 +15,8 @@ import importlib.resources
 import os
 from pathlib import Path
 
+from pbd.errors import ConfigError, unknown_choice
+
 __all__ = ["DEMOS_ENV", "ROBOTS_ENV", "demos_dir", "project_root", "resource_dir", "robots_dir"]
 
 ROBOTS_ENV = "PBD_ROBOTS_PATH"
@@ -39,7 +41,7 @@ def resource_dir(name: str) -> Path:
     folder (which may not exist, e.g. in a broken install; callers say so).
     """
     if name not in _ENV:
-        raise ValueError(f"unknown resource {name!r}; expected one of {sorted(_ENV)}")
+        raise ConfigError(unknown_choice("resource", name, sorted(_ENV)))
     env = os.environ.get(_ENV[name])
     if env:
         return Path(env).expanduser()

@@ -27,6 +27,11 @@ def _died(item: BatchItem, why: str) -> ItemResult:
     return {"item": item.item, "status": "failed", "error": why, "input": item.input, "params": item.flat_params()}
 
 
+def _run_item_task(item: BatchItem, out_dir: str, runner: str) -> ItemResult:
+    """:func:`run_item` with every argument given (a Ray task's signature)."""
+    return run_item(item, out_dir, runner)
+
+
 def run_local(items: Sequence[BatchItem], out_dir: str, runner: str, *, workers: int, on_result: OnResult) -> None:
     """Run items in a pool of ``workers`` processes (spawned, one thread each).
 
@@ -97,7 +102,7 @@ def run_ray(
             ray.init(address=address, runtime_env=env, **init_kw)
         else:
             ray.init(num_cpus=max(1, workers), runtime_env=env, **init_kw)
-    remote = ray.remote(num_cpus=1, max_retries=1)(run_item)
+    remote = ray.remote(num_cpus=1, max_retries=1)(_run_item_task)
     refs = {remote.remote(it, out_dir, runner): it for it in items}
     try:
         waiting = list(refs)

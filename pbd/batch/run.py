@@ -11,7 +11,7 @@ from pbd.batch.engines import ENGINES, run_local, run_ray
 from pbd.batch.spec import BatchSpec, load_spec
 from pbd.batch.store import ItemResult, clean_partial, read_status
 from pbd.batch.summary import write_summary
-from pbd.errors import ConfigError
+from pbd.errors import ConfigError, unknown_choice
 from pbd.progress import Progress
 
 __all__ = ["BatchResult", "run_batch"]
@@ -46,7 +46,7 @@ def run_batch(
     writes the summary of what finished and re-raises ``KeyboardInterrupt``.
     """
     if engine not in ENGINES:
-        raise ConfigError(f"unknown engine {engine!r}; valid engines are {list(ENGINES)}")
+        raise ConfigError(unknown_choice("engine", engine, ENGINES))
     if workers is not None and workers < 1:
         raise ConfigError(f"workers must be >= 1, got {workers}")
     if not isinstance(spec, BatchSpec):

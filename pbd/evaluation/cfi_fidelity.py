@@ -16,7 +16,7 @@ with the primitive's target (``targets.for_primitive(pid).cfi_target``) and with
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -24,6 +24,12 @@ from numpy.typing import ArrayLike, NDArray
 from pbd.evaluation.windows import hold_windows
 from pbd.features import contact_force_index, log_cfi
 from pbd.objects.mug import cfi_frame
+
+if TYPE_CHECKING:
+    from pbd.logs import DemoLog
+    from pbd.primitives import PrimitiveSequence
+    from pbd.targets import ForceTargets
+
 
 __all__ = ["cfi_fidelity", "cfi_relative_error", "fingertip_cfi", "quat_to_matrix"]
 
@@ -79,7 +85,9 @@ def fingertip_cfi(
     return out
 
 
-def cfi_fidelity(log: Any, sequence: Any, targets: Any, *, settle_window: float = 0.25) -> dict[str, Any]:
+def cfi_fidelity(
+    log: DemoLog, sequence: PrimitiveSequence, targets: ForceTargets | None, *, settle_window: float = 0.25
+) -> dict[str, Any]:
     """Per contact primitive: robot CFI (fingertips, pads) vs target and vs human.
 
     Parameters

@@ -18,12 +18,16 @@ MuJoCo's soft contacts let a pinched object creep slowly even with elliptic cone
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pbd.evaluation.windows import hold_windows
+
+if TYPE_CHECKING:
+    from pbd.logs import DemoLog
+
 
 __all__ = ["line_slope", "object_creep", "rotation_vectors"]
 
@@ -53,7 +57,7 @@ def rotation_vectors(quat_wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray((rot[0].inv() * rot).as_rotvec())
 
 
-def object_creep(log: Any, *, settle_window: float = 0.25) -> dict[str, Any]:
+def object_creep(log: DemoLog, *, settle_window: float = 0.25) -> dict[str, Any]:
     """Creep speed of the object over each steady hold of an execution log.
 
     Parameters

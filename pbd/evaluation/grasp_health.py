@@ -12,13 +12,17 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pbd.evaluation.cfi_fidelity import quat_to_matrix
 from pbd.evaluation.windows import hold_windows
+
+if TYPE_CHECKING:
+    from pbd.logs import DemoLog
+
 
 __all__ = ["grasp_health", "rotation_angle"]
 
@@ -29,7 +33,7 @@ def rotation_angle(r_a: NDArray[np.float64], r_b: NDArray[np.float64]) -> NDArra
     return np.arccos(np.clip((tr - 1.0) * 0.5, -1.0, 1.0))
 
 
-def grasp_health(log: Any, *, settle_window: float = 0.25, saturation_tol: float = 1e-6) -> dict[str, Any]:
+def grasp_health(log: DemoLog, *, settle_window: float = 0.25, saturation_tol: float = 1e-6) -> dict[str, Any]:
     """Grasp-health figures of an execution log (see module docstring).
 
     Returns

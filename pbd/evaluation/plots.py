@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -25,6 +25,10 @@ from numpy.typing import NDArray
 from pbd._io import atomic_path
 from pbd.evaluation.windows import hold_windows
 from pbd.features import CFI_NAMES
+
+if TYPE_CHECKING:
+    from pbd.logs import DemoLog
+
 
 __all__ = ["plot_cfi_comparison", "plot_force_tracking", "plot_segmentation_strips"]
 
@@ -54,7 +58,7 @@ def _worst_by_contact(tracking: dict[str, Any], pair: str) -> dict[str, float]:
 
 
 def plot_force_tracking(
-    log: Any,
+    log: DemoLog,
     path: str | os.PathLike[str],
     *,
     overwrite: bool = False,

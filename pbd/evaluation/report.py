@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -39,6 +39,12 @@ from pbd.evaluation.grasp_health import grasp_health
 from pbd.evaluation.markdown import render_markdown
 from pbd.evaluation.roundtrip import roundtrip
 from pbd.evaluation.tracking import force_tracking
+
+if TYPE_CHECKING:
+    from pbd.logs import DemoLog
+    from pbd.primitives import PrimitiveSequence
+    from pbd.targets import ForceTargets
+
 
 __all__ = [
     "READABLE_SCHEMAS",
@@ -83,7 +89,12 @@ def _num(x: Any) -> float:
     return float("nan") if x is None else float(x)
 
 
-def check_same_device(exec_log: Any, sequence: Any, demo_log: Any = None, inputs: dict[str, Any] | None = None) -> None:
+def check_same_device(
+    exec_log: DemoLog,
+    sequence: PrimitiveSequence,
+    demo_log: DemoLog | None = None,
+    inputs: dict[str, Any] | None = None,
+) -> None:
     """Refuse comparing logs of different devices: the execution carries the demo's layout (same sensors).
 
     Raises
@@ -106,7 +117,7 @@ def check_same_device(exec_log: Any, sequence: Any, demo_log: Any = None, inputs
             )
 
 
-def _targets_of(exec_log: Any, sequence: Any, targets: Any) -> Any:
+def _targets_of(exec_log: DemoLog, sequence: PrimitiveSequence, targets: ForceTargets | None) -> ForceTargets | None:
     """``targets``, else the ones embedded in ``sequence``, else those the execution recorded (or None)."""
     if targets is not None:
         return targets
@@ -178,7 +189,9 @@ def _checks(summary: dict[str, Any]) -> dict[str, bool]:
     return {k: bool(v) for k, v in checks.items()}
 
 
-def _figure_inputs(sequence: Any, demo_log: Any) -> tuple[dict[str, Any] | None, dict[Any, str]]:
+def _figure_inputs(
+    sequence: PrimitiveSequence, demo_log: DemoLog | None
+) -> tuple[dict[str, Any] | None, dict[Any, str]]:
     """What the figures need besides the report: the demo's label strip and the primitives' names."""
     demo_strip = None
     if demo_log is not None:
@@ -194,12 +207,12 @@ def _figure_inputs(sequence: Any, demo_log: Any) -> tuple[dict[str, Any] | None,
 
 
 def evaluate(
-    exec_log: Any,
-    sequence: Any,
+    exec_log: DemoLog,
+    sequence: PrimitiveSequence,
     *,
     model: Any = None,
-    targets: Any = None,
-    demo_log: Any = None,
+    targets: ForceTargets | None = None,
+    demo_log: DemoLog | None = None,
     settle_window: float = 0.25,
     band: float = 0.05,
     inputs: dict[str, Any] | None = None,
@@ -270,7 +283,7 @@ def write_report(
     report: dict[str, Any],
     out_dir: str | os.PathLike[str],
     *,
-    exec_log: Any = None,
+    exec_log: DemoLog | None = None,
     overwrite: bool = False,
     figures: bool = True,
     extra_figures: dict[str, str] | None = None,

@@ -12,12 +12,17 @@ at those times (:meth:`PrimitiveSequence.frame_labels`):
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pbd.errors import SegmentationError
+
+if TYPE_CHECKING:
+    from pbd.logs import DemoLog
+    from pbd.primitives import PrimitiveSequence
+
 
 __all__ = ["compress_runs", "roundtrip", "roundtrip_labels"]
 
@@ -31,7 +36,7 @@ def compress_runs(labels: NDArray[np.int64] | list[int]) -> list[int]:
     return [int(v) for v in a[keep]]
 
 
-def roundtrip_labels(exec_log: Any, sequence: Any) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def roundtrip_labels(exec_log: DemoLog, sequence: PrimitiveSequence) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Demo times (T,) [s] of the execution frames and the demo's primitive (T,) at them."""
     sched = exec_log.meta.get("schedule") or {}
     demo_start = float(sched.get("demo_start", sequence.segments[0].start if sequence.segments else 0.0))
@@ -41,7 +46,7 @@ def roundtrip_labels(exec_log: Any, sequence: Any) -> tuple[NDArray[np.float64],
 
 
 def roundtrip(
-    exec_log: Any, sequence: Any, model: Any, *, predicted: NDArray[np.int64] | None = None
+    exec_log: DemoLog, sequence: PrimitiveSequence, model: Any, *, predicted: NDArray[np.int64] | None = None
 ) -> dict[str, Any]:
     """Round-trip figures.
 

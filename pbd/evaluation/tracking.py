@@ -27,12 +27,16 @@ rest of the hold's steady window.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pbd.evaluation.windows import Window, hold_windows, transition_windows
+
+if TYPE_CHECKING:
+    from pbd.logs import DemoLog
+
 
 __all__ = ["PAIRS", "contact_names", "force_tracking", "tracking_errors", "window_stats"]
 
@@ -44,7 +48,7 @@ PAIRS = {
 """Compared pairs: name -> (channel compared, reference channel)."""
 
 
-def contact_names(log: Any, m: int) -> list[str]:
+def contact_names(log: DemoLog, m: int) -> list[str]:
     """Names of the log's M contacts: the robot config's ``fingers`` (index, middle, ...) if known.
 
     From ``meta["fingers"]`` (execution logs record it), else the robot config named by
@@ -188,7 +192,7 @@ def _pair(
 
 
 def force_tracking(
-    log: Any, *, settle_window: float = 0.25, band: float = 0.05, min_force: float = 0.05
+    log: DemoLog, *, settle_window: float = 0.25, band: float = 0.05, min_force: float = 0.05
 ) -> dict[str, Any]:
     """Force-tracking figures of an execution log, for the three pairs of :data:`PAIRS`.
 

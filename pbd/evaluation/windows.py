@@ -11,12 +11,16 @@ An execution log (:func:`pbd.execution.execute`) keeps its plan in ``meta["sched
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pbd.errors import LogFormatError
+
+if TYPE_CHECKING:
+    from pbd.logs import DemoLog
+
 
 __all__ = ["Window", "hold_windows", "schedule_phases", "transition_windows"]
 
@@ -41,7 +45,7 @@ class Window:
         return (t >= self.start) & (t < self.end)
 
 
-def schedule_phases(log: Any) -> list[dict[str, Any]]:
+def schedule_phases(log: DemoLog) -> list[dict[str, Any]]:
     """The phases of an execution log's schedule; LogFormatError if it has none."""
     sched = log.meta.get("schedule")
     if not isinstance(sched, dict) or not isinstance(sched.get("phases"), list):
@@ -51,7 +55,7 @@ def schedule_phases(log: Any) -> list[dict[str, Any]]:
     return sched["phases"]
 
 
-def hold_windows(log: Any, *, settle_window: float = 0.25) -> list[Window]:
+def hold_windows(log: DemoLog, *, settle_window: float = 0.25) -> list[Window]:
     """Steady-state windows: hold phases less their first ``settle_window`` [s] (at least half remains)."""
     out = []
     for i, ph in enumerate(schedule_phases(log)):
@@ -63,7 +67,7 @@ def hold_windows(log: Any, *, settle_window: float = 0.25) -> list[Window]:
     return out
 
 
-def transition_windows(log: Any, *, settle_window: float = 0.25) -> list[Window]:
+def transition_windows(log: DemoLog, *, settle_window: float = 0.25) -> list[Window]:
     """Force ramps into a hold, with the hold's first ``settle_window`` [s]; anchor = hold start."""
     phases = schedule_phases(log)
     out = []

@@ -39,6 +39,7 @@ if TYPE_CHECKING:
     from pbd.primitives import PrimitiveSequence
     from pbd.robot.hand_model import HandModel
     from pbd.robot.scene import Scene
+    from pbd.targets import ForceTargets
     from pbd.targets.demo_setup import DemoSetup
 
 __all__ = ["FIXTURE", "OUTPUT_FILES", "default_demo", "run_pipeline"]
@@ -81,7 +82,7 @@ class _Plan:
     fitted: Any  # the fitted segmenter (EM on the CFI / raw pads, or the tactile classifier)
     hand: HandModel
     fixture: str
-    targets: Any  # ForceTargets (pbd.targets)
+    targets: ForceTargets
 
 
 def _check_outputs(out: Path, overwrite: bool, video: bool, rrd: bool = False) -> None:
