@@ -5,8 +5,6 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from pbd.errors import ConfigError, SceneError
 
 if TYPE_CHECKING:
@@ -55,7 +53,7 @@ def check_execution_length(duration: float, *, time_scale: float, control_rate: 
 
 def check_scheduled_length(duration: float, dt: float) -> int:
     """Number of control steps of ``duration`` [s] at period ``dt`` [s]; refuses more than :data:`MAX_STEPS`."""
-    if not (np.isfinite(duration) and duration / dt < MAX_STEPS):
+    if not (math.isfinite(duration) and duration / dt < MAX_STEPS):
         raise ConfigError(
             f"the execution would last {duration:.4g} s simulated ({duration / dt:.3g} control steps at "
             f"{1 / dt:g} Hz), more than the {MAX_STEPS:.0e} steps one execution may take: check the sequence's "
@@ -96,9 +94,9 @@ def check_targets_for_hand(targets: ForceTargets, hand: HandModel) -> None:
                 f"force targets of primitive {pid}: fingertips {list(t.fingertips)[:8]} are not the hand "
                 f"{hand.name!r}'s {list(tips)}; compute targets for this robot (pbd targets ... --robot {hand.name})"
             )
-        if t.posture is not None and n_joints and np.shape(t.posture) != (n_joints,):
+        if t.posture is not None and n_joints and _shape(t.posture) != (n_joints,):
             raise ConfigError(
-                f"force targets of primitive {pid}: posture has {np.size(t.posture)} joint angles, the hand "
+                f"force targets of primitive {pid}: posture has {_size(t.posture)} joint angles, the hand "
                 f"{hand.name!r} has {n_joints} joints"
             )
 
@@ -111,3 +109,17 @@ def check_layout(demo_layout: SensorLayout | None, scene: Scene) -> None:
             f"the scene's object {layout.name!r} ({layout.n_sensors} sensors) is not the demo's "
             f"{demo_layout.name!r} ({demo_layout.n_sensors} sensors): build the scene with the demo's layout"
         )
+
+
+def _shape(value: object) -> tuple[int, ...]:
+    """``numpy.shape`` of ``value``, numpy imported only when a check needs it (``pbd.pipeline`` stays light)."""
+    import numpy as np
+
+    return tuple(np.shape(value))
+
+
+def _size(value: object) -> int:
+    """``numpy.size`` of ``value`` (see :func:`_shape`)."""
+    import numpy as np
+
+    return int(np.size(value))

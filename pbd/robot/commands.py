@@ -16,9 +16,10 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from pbd._command_io import Arg, command_io, robot_files
+from pbd._command_io import Arg, command_io
 from pbd.cli_args import integer
 from pbd.errors import RobotModelError
+from pbd.robot.files import robot_files
 
 if TYPE_CHECKING:  # the scene module imports MuJoCo: loaded only when a command runs
     from pbd.robot.scene import Scene

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
-from pbd._command_io import ROBOT, command_io
+from pbd._command_io import command_io
+from pbd._robot_input import ROBOT
 from pbd.cli_args import integer, number, number_list, seed
 from pbd.errors import ConfigError, shorten
 
