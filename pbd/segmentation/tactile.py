@@ -59,6 +59,7 @@ from pbd.features.tactile import (
 )
 from pbd.logs.demo_log import DemoLog
 from pbd.primitives import Primitive, PrimitiveSequence, segments_from_labels
+from pbd.segmentation.tactile_boundaries import refine_boundaries
 from pbd.sensing.layout import SensorLayout
 
 __all__ = ["TACTILE_SCHEMA", "TactilePrimitiveClassifier"]
@@ -70,6 +71,10 @@ _EVIDENCE_SPAN = 0.5
 """Fraction of a window whose frames count as one independent observation for smoothing="hmm"."""
 _FRAME_SMOOTHING = 0.05
 """Centred moving average [s] of the region means before the frame-rate levels of smoothing="hmm"."""
+_BOUNDARY_SEARCH = 0.25
+"""Largest move [s] of a Viterbi boundary by :func:`refine_boundaries` (0: no refinement)."""
+_CONTACT_FLOOR = 0.1
+"""Smallest contact threshold on the total region intensity, as a fraction of the NotActive bound."""
 
 
 def _natural_key(label: str) -> tuple[Any, ...]:
@@ -351,7 +356,16 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
         if self.smoothing == "none":
             lv, _, fw, _ = self.window_levels(readings, t, layout)
             return np.argmax(self.joint_log_likelihood(lv), axis=1)[fw]
-        return self._viterbi(self.frame_log_likelihood(readings, t, layout, rate=rate), t, rate)
+        h, h_smooth, fs = self._frame_region_means(readings, t, layout, rate)
+        ids = self._viterbi(self._tempered_log_likelihood(h_smooth, fs), t, rate)
+        return refine_boundaries(
+            ids,
+            h,
+            h_smooth,
+            self.noncontact_,
+            search=round(_BOUNDARY_SEARCH * fs),
+            floor=_CONTACT_FLOOR * float(self.thresholds[0]),
+        )
 
     def frame_log_likelihood(
         self, readings: ArrayLike, time: ArrayLike, layout: SensorLayout, *, rate: float | None = None
@@ -362,12 +376,21 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
         by the model, divided by the frames in half a window (:data:`_EVIDENCE_SPAN`).
         """
         self._check_fitted()
-        t = np.asarray(time, dtype=np.float64)
+        _, h_smooth, fs = self._frame_region_means(readings, np.asarray(time, dtype=np.float64), layout, rate)
+        return self._tempered_log_likelihood(h_smooth, fs)
+
+    def _frame_region_means(
+        self, readings: ArrayLike, t: NDArray[np.float64], layout: SensorLayout, rate: float | None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+        """Region means (T, R), the same after the centred frame smoothing (T, R), and the frame rate [Hz]."""
         fs = self._rate(t, rate)
         width = max(1, round(_FRAME_SMOOTHING * fs))
-        h = sliding_means(self._region_means(readings, layout, self.regions_), width)
+        h = self._region_means(readings, layout, self.regions_)
+        return h, sliding_means(h, width), fs
+
+    def _tempered_log_likelihood(self, h_smooth: NDArray[np.float64], fs: float) -> NDArray[np.float64]:
         span = max(1.0, _EVIDENCE_SPAN * self.window * fs)
-        return self.joint_log_likelihood(activation_levels(h, self.thresholds)) / span
+        return self.joint_log_likelihood(activation_levels(h_smooth, self.thresholds)) / span
 
     @staticmethod
     def _rate(t: NDArray[np.float64], rate: float | None) -> float:
