@@ -137,7 +137,7 @@ def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv
         ("mug-displacement", mug_displacement, ["P7", "P3", "P5"]),
     )
     for name, fn, want in tasks:
-        win, frame_h, frame_g, exact, clean_ok, exact_h = [], [], [], 0, 0, 0
+        win, frame_h, frame_g, ceiling, exact, clean_ok, exact_h = [], [], [], [], 0, 0, 0
         levels: dict[str, list[str]] = {}
         rates = []
         for s in test_seeds:
@@ -161,6 +161,7 @@ def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv
             decoded = hmm.classes_[hmm.predict_log(log)]
             frame_h.append(np.mean(decoded == log.labels))
             frame_g.append(np.mean(decoded == generator))
+            ceiling.append(np.mean(generator == log.labels))
         n = len(test_seeds)
         print(
             f"{name} (truth {' '.join(want)}), test seeds {test_seeds.start}..{test_seeds.stop - 1}"
@@ -175,6 +176,10 @@ def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv
             f"order exact {exact_h}/{n}; against the generator's own switches (no annotator): "
             f"mean {np.mean(frame_g):.3f} min {np.min(frame_g):.3f}"
         )
+        print(
+            f"  annotator ceiling (the generator's own switches scored against the annotator's labels, what a "
+            f"decoder without the annotator's errors gets): mean {np.mean(ceiling):.3f} min {np.min(ceiling):.3f}"
+        )
         print(f"tactile_{family or 'default'}_{name}_hmm_frame_acc_min={np.min(frame_h):.3f} exact={exact_h}/{n}")
         for lab_name in sorted(levels):
             regs, counts = np.unique(levels[lab_name], return_counts=True)
@@ -182,36 +187,55 @@ def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv
             print(f"  decoded {lab_name}: regions Low/HighActive in >= 80% of the logs: {', '.join(often) or 'none'}")
 
 
-def ablation(train_seed: int, test_seeds: range) -> None:
-    """Frame-rate HMM variants: frame smoothing [s] x evidence span [windows] (module constants)."""
+def ablation(train_seed: int, test_seeds: range, family: str | None = None) -> None:
+    """Frame-rate HMM variants: frame smoothing [s] x evidence span [windows] x boundary search [s]."""
     from pbd.segmentation import tactile as module
 
-    train = glove_training(seed=train_seed)
+    kw = {} if family is None else {"family": family}
+    train = glove_training(seed=train_seed, **kw)
     logs = [
-        (fn(seed=s), want)
+        (fn(seed=s, **kw), want)
         for s in test_seeds
         for fn, want in (
             (mug_reorientation, ["P7"] + ["P1", "P5", "P7"] * 3),
             (mug_displacement, ["P7", "P3", "P5"]),
         )
     ]
-    default = (module._FRAME_SMOOTHING, module._EVIDENCE_SPAN)
+    names = ("_FRAME_SMOOTHING", "_EVIDENCE_SPAN", "_BOUNDARY_SEARCH")
+    default = tuple(getattr(module, n) for n in names)
+    variants = (
+        (0.05, 0.5, 0.25),
+        (0.05, 0.5, 0.0),
+        (0.05, 1.0, 0.25),
+        (0.5, 0.5, 0.25),
+        (0.002, 0.5, 0.25),
+        (0.05, 0.5, 0.1),
+    )
+    print(
+        f"family {family or 'default'}, trained on seed {train_seed}, "
+        f"{len(logs)} mug logs of seeds {test_seeds.start}..{test_seeds.stop - 1}"
+    )
     try:
-        for smooth, span in ((0.05, 0.5), (0.05, 1.0), (0.5, 0.5), (0.002, 0.5)):
-            module._FRAME_SMOOTHING, module._EVIDENCE_SPAN = smooth, span
+        for variant in variants:
+            for n, v in zip(names, variant, strict=True):
+                setattr(module, n, v)
             hmm = TactilePrimitiveClassifier(smoothing="hmm").fit(train)
-            acc, exact = [], 0
+            acc, acc_g, exact = [], [], 0
             for log, want in logs:
-                ids = hmm.predict_log(log)
-                acc.append(np.mean(hmm.classes_[ids] == log.labels))
+                decoded = hmm.classes_[hmm.predict_log(log)]
+                acc.append(np.mean(decoded == log.labels))
+                acc_g.append(np.mean(decoded == _generator_labels(log, log.meta)))
                 exact += [str(hmm.classes_[x.primitive]) for x in hmm.sequence(log).segments] == want
-            tag = " (default)" if (smooth, span) == default else ""
+            smooth, span, search = variant
+            tag = " (default)" if variant == default else ""
             print(
-                f"frame smoothing {smooth * 1e3:g} ms, evidence span {span:g} window{tag}: frame accuracy "
-                f"mean {np.mean(acc):.3f} min {np.min(acc):.3f}; order exact {exact}/{len(logs)}"
+                f"frame smoothing {smooth * 1e3:g} ms, evidence span {span:g} window, boundary search "
+                f"{search * 1e3:g} ms{tag}: frame accuracy mean {np.mean(acc):.3f} min {np.min(acc):.3f} "
+                f"[generator's switches {np.mean(acc_g):.3f} min {np.min(acc_g):.3f}]; order exact {exact}/{len(logs)}"
             )
     finally:
-        module._FRAME_SMOOTHING, module._EVIDENCE_SPAN = default
+        for n, v in zip(names, default, strict=True):
+            setattr(module, n, v)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -227,12 +251,12 @@ def main(argv: list[str] | None = None) -> int:
         "--family",
         choices=("tune", "heldout", "wide"),
         default=None,
-        help="--reproduce on logs of this generator-settings family (pbd.synth.settings)",
+        help="--reproduce / --ablation on logs of this generator-settings family (pbd.synth.settings)",
     )
     ap.add_argument("--csv", action="store_true", help="--reproduce: bring every test log in through pbd import csv")
     args = ap.parse_args(argv)
     if args.ablation:
-        ablation(args.train_seed, range(1, args.test_seeds + 1))
+        ablation(args.train_seed, range(1, args.test_seeds + 1), args.family)
         return 0
     if args.reproduce:
         reproduce(args.train_seed, range(1, args.test_seeds + 1), args.family, args.csv)

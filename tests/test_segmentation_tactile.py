@@ -9,11 +9,13 @@ from functools import cache
 import numpy as np
 import pytest
 from sklearn.base import clone
+from sklearn.exceptions import NotFittedError
+from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from pbd.errors import ModelFormatError, OutputExistsError, PbdError, SegmentationError
 from pbd.logs.demo_log import DemoLog
 from pbd.primitives import PrimitiveSequence
-from pbd.segmentation.tactile import TACTILE_SCHEMA, TactilePrimitiveClassifier
+from pbd.segmentation.tactile import TACTILE_SCHEMA, NotFittedClassifierError, TactilePrimitiveClassifier
 from pbd.sensing.glove import FARIA_REGIONS
 from pbd.synth.glove_tasks import glove_training, mug_displacement, mug_reorientation
 
@@ -120,6 +122,56 @@ def test_sklearn_conventions() -> None:
         TactilePrimitiveClassifier().fit(X, ["a", "a"])
     with pytest.raises(SegmentationError, match="labels y are required"):
         TactilePrimitiveClassifier().fit(X)
+
+
+_LEVELS_NOT_FEATURES = (
+    "X is activation levels in {0, 1, 2} (Faria eq. 5.6), refused otherwise; the check fits continuous features"
+)
+_EXPECTED_FAILED_CHECKS = {
+    name: _LEVELS_NOT_FEATURES
+    for name in (
+        "check_classifier_data_not_an_array",
+        "check_classifiers_classes",
+        "check_classifiers_one_label",
+        "check_classifiers_train",
+        "check_dict_unchanged",
+        "check_dont_overwrite_parameters",
+        "check_dtype_object",
+        "check_estimators_dtypes",
+        "check_estimators_fit_returns_self",
+        "check_estimators_nan_inf",
+        "check_estimators_overwrite_params",
+        "check_estimators_pickle",
+        "check_f_contiguous_array_estimator",
+        "check_fit2d_1feature",
+        "check_fit2d_1sample",
+        "check_fit2d_predict1d",
+        "check_fit_check_is_fitted",
+        "check_fit_idempotent",
+        "check_fit_score_takes_y",
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_n_features_in",
+        "check_n_features_in_after_fitting",
+        "check_pipeline_consistency",
+        "check_positive_only_tag_during_fit",
+        "check_readonly_memmap_input",
+        "check_supervised_y_2d",
+    )
+}
+
+
+@parametrize_with_checks([TactilePrimitiveClassifier()], expected_failed_checks=lambda _: _EXPECTED_FAILED_CHECKS)
+def test_sklearn_estimator_checks(estimator, check) -> None:
+    check(estimator)
+
+
+def test_unfitted_is_sklearn_not_fitted_error() -> None:
+    with pytest.raises(NotFittedClassifierError, match="not fitted") as info:
+        TactilePrimitiveClassifier().predict_proba(np.array([[0, 1]]))
+    assert isinstance(info.value, NotFittedError) and isinstance(info.value, SegmentationError)
+    with pytest.raises(SegmentationError, match="Unknown label type"):
+        TactilePrimitiveClassifier().fit(np.array([[0], [2], [1]]), [0.1, 0.7, 0.35])
 
 
 # --------------------------------------------------------------------------- Faria's reproduction

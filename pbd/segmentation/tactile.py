@@ -46,9 +46,13 @@ import numpy as np
 from hmmlearn.base import BaseHMM
 from numpy.typing import ArrayLike, NDArray
 from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.exceptions import NotFittedError
+from sklearn.utils import check_array
+from sklearn.utils.multiclass import type_of_target
+from sklearn.utils.validation import check_is_fitted
 
 from pbd._io import atomic_write_json, read_json
-from pbd.errors import LayoutError, ModelFormatError, SegmentationError, shorten
+from pbd.errors import LayoutError, ModelFormatError, SegmentationError, shorten, unknown_choice
 from pbd.features.tactile import (
     LEVEL_NAMES,
     _check_thresholds,
@@ -62,11 +66,12 @@ from pbd.primitives import Primitive, PrimitiveSequence, segments_from_labels
 from pbd.segmentation.tactile_boundaries import refine_boundaries
 from pbd.sensing.layout import SensorLayout
 
-__all__ = ["TACTILE_SCHEMA", "TactilePrimitiveClassifier"]
+__all__ = ["TACTILE_SCHEMA", "NotFittedClassifierError", "TactilePrimitiveClassifier"]
 
 TACTILE_SCHEMA = "pbd.tactile-classifier/1"
 _N_LEVELS = len(LEVEL_NAMES)
 _SMOOTHING = ("none", "hmm")
+_PARAM_NAMES = ("window", "thresholds", "alpha", "smoothing", "dwell")
 _EVIDENCE_SPAN = 0.5
 """Fraction of a window whose frames count as one independent observation for smoothing="hmm"."""
 _FRAME_SMOOTHING = 0.05
@@ -75,6 +80,20 @@ _BOUNDARY_SEARCH = 0.25
 """Largest move [s] of a Viterbi boundary by :func:`refine_boundaries` (0: no refinement)."""
 _CONTACT_FLOOR = 0.1
 """Smallest contact threshold on the total region intensity, as a fraction of the NotActive bound."""
+
+
+class NotFittedClassifierError(SegmentationError, NotFittedError):
+    """The classifier was asked to predict before it was fitted (also scikit-learn's ``NotFittedError``)."""
+
+
+def _is_positive(value: object) -> bool:
+    """True for a finite number > 0 (``bool`` excluded)."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and bool(np.isfinite(value)) and value > 0
+
+
+def _check_duration(name: str, value: object) -> None:
+    if not _is_positive(value):
+        raise SegmentationError(f"{name} must be a positive duration [s], got {shorten(value)}")
 
 
 def _natural_key(label: str) -> tuple[Any, ...]:
@@ -141,37 +160,24 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ validation
     def _check_params(self) -> None:
-        if not (
-            isinstance(self.window, int | float)
-            and not isinstance(self.window, bool)
-            and np.isfinite(self.window)
-            and self.window > 0
-        ):
-            raise SegmentationError(f"window must be a positive duration [s], got {shorten(self.window)}")
+        _check_duration("window", self.window)
         _check_thresholds(self.thresholds)
-        if not (
-            isinstance(self.alpha, int | float)
-            and not isinstance(self.alpha, bool)
-            and np.isfinite(self.alpha)
-            and self.alpha > 0
-        ):
+        if not _is_positive(self.alpha):
             raise SegmentationError(
                 "alpha (Laplace smoothing) must be > 0 so that unseen levels keep a probability, "
                 f"got {shorten(self.alpha)}"
             )
         if not isinstance(self.smoothing, str) or self.smoothing not in _SMOOTHING:
-            raise SegmentationError(f"smoothing must be one of {list(_SMOOTHING)}, got {shorten(self.smoothing)}")
-        if not (
-            isinstance(self.dwell, int | float)
-            and not isinstance(self.dwell, bool)
-            and np.isfinite(self.dwell)
-            and self.dwell > 0
-        ):
-            raise SegmentationError(f"dwell must be a positive duration [s], got {shorten(self.dwell)}")
+            raise SegmentationError(unknown_choice("smoothing", self.smoothing, _SMOOTHING))
+        _check_duration("dwell", self.dwell)
 
     def _check_fitted(self) -> None:
-        if not hasattr(self, "feature_log_prob_"):
-            raise SegmentationError("the tactile classifier is not fitted; call fit() or load a model first")
+        try:
+            check_is_fitted(self, ["feature_log_prob_", "classes_", "regions_"])
+        except NotFittedError:
+            raise NotFittedClassifierError(
+                "the tactile classifier is not fitted; call fit() or load a model first"
+            ) from None
 
     # ------------------------------------------------------------------ features
     def _region_means(self, readings: ArrayLike, layout: SensorLayout, regions: Sequence[str]) -> NDArray[np.float64]:
@@ -259,18 +265,8 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
             regs = tuple(regions) if regions is not None else tuple(logs[0].layout.region_names)
             sources = list(sources) if sources is not None else [str(lg.meta.get("source", "")) for lg in logs]
         else:
-            if y is None:
-                raise SegmentationError("fit(X, y): labels y are required when X is an array of levels")
-            levels = self._check_levels(X, None)  # type: ignore[arg-type]
-            labels = np.asarray(y).astype(str)
-            if labels.shape != (levels.shape[0],):
-                raise SegmentationError(
-                    f"y must have one label per row of X ({levels.shape[0]}), got shape {labels.shape}"
-                )
-            regs = tuple(regions) if regions is not None else tuple(f"region{i}" for i in range(levels.shape[1]))
+            levels, labels, regs = self._training_arrays(X, y, regions)  # type: ignore[arg-type]  # DemoLog lists handled above
             sources = []
-            if len(regs) != levels.shape[1]:
-                raise SegmentationError(f"{len(regs)} region names for {levels.shape[1]} columns of X")
         if levels.shape[0] == 0:
             raise SegmentationError("no training windows: the training logs are shorter than half a window")
         classes = np.array(sorted(set(labels.tolist()), key=_natural_key))
@@ -287,6 +283,27 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
         self.training_ = {"sources": sources, "n_windows": int(levels.shape[0])}
         return self
 
+    def _training_arrays(
+        self, X: ArrayLike, y: ArrayLike | None, regions: Sequence[str] | None
+    ) -> tuple[NDArray[np.int8], NDArray[np.str_], tuple[str, ...]]:
+        """Levels (n, R), labels (n,) and region names (R,) of array input to :meth:`fit`."""
+        if y is None:
+            raise SegmentationError(
+                "fit(X, y) requires y to be passed, but the target y is None: "
+                "labels y are required when X is an array of levels"
+            )
+        kind = type_of_target(y)
+        if kind not in ("binary", "multiclass"):
+            raise SegmentationError(f"y must be one class label per row of X (e.g. 'P1'); Unknown label type: {kind!r}")
+        levels = self._check_levels(X, None)
+        labels = np.asarray(y).astype(str)
+        if labels.shape != (levels.shape[0],):
+            raise SegmentationError(f"y must have one label per row of X ({levels.shape[0]}), got shape {labels.shape}")
+        regs = tuple(regions) if regions is not None else tuple(f"region{i}" for i in range(levels.shape[1]))
+        if len(regs) != levels.shape[1]:
+            raise SegmentationError(f"{len(regs)} region names for {levels.shape[1]} columns of X")
+        return levels, labels, regs
+
     def _set_counts(self, counts: NDArray[np.float64]) -> None:
         self.level_counts_ = counts
         self.class_count_ = counts[:, 0, :].sum(axis=1)
@@ -296,9 +313,14 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ inference on levels
     def _check_levels(self, X: ArrayLike, n_features: int | None) -> NDArray[np.int8]:
-        lv = np.asarray(X)
-        if lv.ndim != 2 or (n_features is not None and lv.shape[1] != n_features):
-            want = f"(n, {n_features})" if n_features is not None else "(n, R)"
+        want = f"(n, {n_features})" if n_features is not None else "(n, R)"
+        try:
+            lv = check_array(X, dtype=None, ensure_min_samples=0, ensure_all_finite=True)
+        except (TypeError, ValueError) as exc:
+            got = f"shape {np.shape(X)}" if hasattr(X, "shape") else type(X).__name__
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise SegmentationError(f"activation levels must be a {want} array, got {got} ({reason})") from None
+        if n_features is not None and lv.shape[1] != n_features:
             raise SegmentationError(f"activation levels must be {want}, got shape {lv.shape}")
         if lv.size and (not np.all(np.isin(lv, (0, 1, 2)))):
             raise SegmentationError("activation levels must be integers 0 (NotActive), 1 (LowActive), 2 (HighActive)")
@@ -486,6 +508,14 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
 
     @classmethod
     def from_dict(cls, d: Any, where: str = "tactile model") -> TactilePrimitiveClassifier:
+        """A fitted model from a ``pbd.tactile-classifier/1`` JSON object (``where`` begins the errors).
+
+        Raises
+        ------
+        ModelFormatError
+            Another schema, unknown or missing keys, invalid parameters, or counts of the wrong
+            shape or sign.
+        """
         if not isinstance(d, dict):
             raise ModelFormatError(f"{where}: expected a JSON object with schema {TACTILE_SCHEMA!r}")
         if d.get("schema") != TACTILE_SCHEMA:
@@ -493,18 +523,16 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
         valid_keys = {"schema", "params", "classes", "regions", "levels", "level_counts", "training", "noncontact"}
         unknown_keys = sorted(set(d) - valid_keys)
         if unknown_keys:
-            raise ModelFormatError(
-                f"{where}: unknown key(s) {shorten(unknown_keys)}; valid keys are {sorted(valid_keys)}"
-            )
+            raise ModelFormatError(unknown_choice("key", unknown_keys, sorted(valid_keys), where=where))
         for key in ("params", "classes", "regions", "level_counts"):
             if key not in d:
                 raise ModelFormatError(f"{where}: missing key {key!r}")
         params = d["params"]
         if not isinstance(params, dict):
             raise ModelFormatError(f"{where}: 'params' must be an object")
-        unknown = set(params) - {"window", "thresholds", "alpha", "smoothing", "dwell"}
+        unknown = set(params) - set(_PARAM_NAMES)
         if unknown:
-            raise ModelFormatError(f"{where}: unknown params {sorted(unknown)}")
+            raise ModelFormatError(unknown_choice("params", sorted(unknown), _PARAM_NAMES, where=f"{where}: 'params'"))
         model = cls(**params)
         try:
             model._check_params()
