@@ -64,6 +64,13 @@ def register(subparsers: Any) -> None:
 
 
 def run_train_tactile(args: argparse.Namespace) -> int:
+    """Fit the classifier on the labelled logs, print its classes and training accuracy, save it.
+
+    Raises
+    ------
+    ConfigError
+        ``--thresholds`` not increasing.
+    """
     import numpy as np
 
     from pbd._io import check_output_path

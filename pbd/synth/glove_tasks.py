@@ -45,10 +45,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pbd.errors import ConfigError
+from pbd.errors import ConfigError, unknown_choice
 from pbd.logs.demo_log import DemoLog
 from pbd.sensing.glove import FARIA_REGIONS, GLOVE_RATE_HZ, GLOVE_SATURATION, tekscan_grip_glove
-from pbd.sensing.layout import SensorLayout
+from pbd.sensing.layout import Calibration, SensorLayout
 from pbd.synth.settings import DemoSettings, resolve_settings, settings_rng
 
 __all__ = [
@@ -185,7 +185,7 @@ def _make_subject(seed: int) -> _Subject:
 
 def _patch_coords(layout: SensorLayout) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Region index (N,) of each element and its position within its patch (N, 2), each in [-.5, .5]."""
-    reg = np.array([FARIA_REGIONS.index(r) for r in layout.regions])  # type: ignore[arg-type]
+    reg = np.array([FARIA_REGIONS.index(r) for r in layout.regions])
     uv = np.zeros((layout.n_sensors, 2))
     for idx in layout.region_indices().values():
         p = layout.positions[idx, :2] - layout.positions[idx, :2].mean(axis=0)
@@ -239,64 +239,14 @@ def _render(
     settings = DemoSettings() if settings is None else settings
     rate = GLOVE_RATE_HZ if settings.rate is None else float(settings.rate)
     layout = tekscan_grip_glove()
-    subject = _make_subject(seed)
     rng = np.random.default_rng([int(seed), _TASK_STREAM[task]])
     reg, uv = _patch_coords(layout)
     bounds = np.concatenate(([0.0], np.cumsum([d for _, d in phases])))
-    n = round(bounds[-1] * rate)
-    t = np.arange(n) / rate
-    plateaus = np.zeros((len(phases), layout.n_sensors))
-    env = np.zeros((n, len(phases)))
-    labels = np.empty(n, dtype="<U2")
-    records: list[dict[str, Any]] = []
-    for k, (lab, _) in enumerate(phases):
-        s, e = bounds[k], bounds[k + 1]
-        inside = (t >= s) & (t < e) if k < len(phases) - 1 else t >= s
-        labels[inside] = lab
-        idx = np.flatnonzero(inside)
-        records.append({"label": lab, "start": float(t[idx[0]]), "end": float(t[idx[-1]])})
-        if lab == NONCONTACT_PRIMITIVE:
-            continue
-        plateaus[k] = _plateau(subject, lab, reg, uv, rng)
-        prev_grasp = not isolated and k > 0 and phases[k - 1][0] != NONCONTACT_PRIMITIVE
-        next_grasp = not isolated and k + 1 < len(phases) and phases[k + 1][0] != NONCONTACT_PRIMITIVE
-        if prev_grasp:
-            r0, r1 = s - 0.5 * _CROSSFADE, s + 0.5 * _CROSSFADE
-        else:
-            r0, r1 = s, s + rng.uniform(*settings.glove_onset)
-        if next_grasp:
-            f0, f1 = e - 0.5 * _CROSSFADE, e + 0.5 * _CROSSFADE
-        else:
-            f1 = e
-            f0 = e - rng.uniform(*_RELEASE)
-        env[:, k] = _smoothstep((t - r0) / (r1 - r0)) * (1.0 - _smoothstep((t - f0) / (f1 - f0)))
-    # force tremor (global) and slow region-wise drift
-    f = rng.uniform(6.0, 10.0)
-    tremor = 1.0 + _TREMOR * np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
-    knots = np.arange(0.0, t[-1] + 0.5, 0.25)
-    drift = np.stack(
-        [np.interp(t, knots, rng.normal(0.0, _DRIFT, knots.size)) for _ in FARIA_REGIONS], axis=1
-    )  # (T, R)
-    clean = (env @ plateaus) * (tremor[:, None] * (1.0 + drift[:, reg]))
-    loaded = clean > 0.5
-    # element noise: band-limited (the film's response and the readout filter are slower than
-    # the 500 Hz scan): independent N(0, _NOISE) values every _NOISE_PERIOD, linearly interpolated
-    nk = int(np.ceil(t[-1] / _NOISE_PERIOD)) + 2
-    knot_noise = rng.normal(0.0, _NOISE, (nk, layout.n_sensors))
-    pos = t / _NOISE_PERIOD
-    i0 = np.minimum(pos.astype(np.int64), nk - 2)
-    frac = (pos - i0)[:, None]
-    noise = (1.0 - frac) * knot_noise[i0] + frac * knot_noise[i0 + 1]
-    noisy = clean + loaded * noise
-    # unloaded elements: rare short flickers of 1-3 counts
-    spike_start = (~loaded) & (rng.random(clean.shape) < _SPIKE_P * (GLOVE_RATE_HZ / rate))
-    spikes = np.zeros(clean.shape)
-    spikes[spike_start] = rng.integers(1, 4, int(spike_start.sum()))
-    width = max(1, round(_SPIKE_FRAMES * rate / GLOVE_RATE_HZ))
-    c = np.cumsum(np.concatenate([np.zeros((1, clean.shape[1])), spikes]), axis=0)
-    held = c[width:] - c[:-width]
-    noisy += np.concatenate([c[1:width], held])[: clean.shape[0]] * (~loaded)
-    readings = np.clip(np.rint(noisy), 0.0, GLOVE_SATURATION)
+    t = np.arange(round(bounds[-1] * rate)) / rate
+    labels, records = _phase_labels(phases, bounds, t)
+    plateaus, env = _contact_envelopes(phases, bounds, t, _make_subject(seed), (reg, uv), rng, settings, isolated)
+    clean = (env @ plateaus) * _hand_modulation(t, reg, rng)
+    readings = _readout(clean, t, rate, rng)
     if settings.label_jitter > 0 or settings.label_bias > 0:
         labels = _annotate(labels, t, settings, settings_rng(seed, 3))
     if settings.glove_layout != "faria":
@@ -320,6 +270,96 @@ def _render(
     return DemoLog(time=t, readings=readings, layout=layout, labels=labels, meta=meta)
 
 
+def _phase_labels(
+    phases: list[tuple[str, float]], bounds: NDArray[np.float64], t: NDArray[np.float64]
+) -> tuple[NDArray[np.str_], list[dict[str, Any]]]:
+    """Generator labels (T,) switching at the phase bounds [s], and ``{label, start, end}`` per phase."""
+    labels = np.empty(t.size, dtype="<U2")
+    records: list[dict[str, Any]] = []
+    for k, (lab, _) in enumerate(phases):
+        s, e = bounds[k], bounds[k + 1]
+        inside = (t >= s) & (t < e) if k < len(phases) - 1 else t >= s
+        labels[inside] = lab
+        idx = np.flatnonzero(inside)
+        records.append({"label": lab, "start": float(t[idx[0]]), "end": float(t[idx[-1]])})
+    return labels, records
+
+
+def _contact_envelopes(
+    phases: list[tuple[str, float]],
+    bounds: NDArray[np.float64],
+    t: NDArray[np.float64],
+    subject: _Subject,
+    patches: tuple[NDArray[np.int64], NDArray[np.float64]],
+    rng: np.random.Generator,
+    settings: DemoSettings,
+    isolated: bool,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Held element values per phase (P, N) [counts] and each phase's envelope over time (T, P) in [0, 1].
+
+    A grasp that follows or precedes no contact (or every run when ``isolated``) rises over the
+    onset range of ``settings`` from its start and falls over the release range to its end;
+    consecutive grasps cross-fade over :data:`_CROSSFADE` centred on their switch.
+    """
+    reg, uv = patches
+    plateaus = np.zeros((len(phases), reg.size))
+    env = np.zeros((t.size, len(phases)))
+    for k, (lab, _) in enumerate(phases):
+        if lab == NONCONTACT_PRIMITIVE:
+            continue
+        s, e = bounds[k], bounds[k + 1]
+        plateaus[k] = _plateau(subject, lab, reg, uv, rng)
+        prev_grasp = not isolated and k > 0 and phases[k - 1][0] != NONCONTACT_PRIMITIVE
+        next_grasp = not isolated and k + 1 < len(phases) and phases[k + 1][0] != NONCONTACT_PRIMITIVE
+        if prev_grasp:
+            r0, r1 = s - 0.5 * _CROSSFADE, s + 0.5 * _CROSSFADE
+        else:
+            r0, r1 = s, s + rng.uniform(*settings.glove_onset)
+        if next_grasp:
+            f0, f1 = e - 0.5 * _CROSSFADE, e + 0.5 * _CROSSFADE
+        else:
+            f1 = e
+            f0 = e - rng.uniform(*_RELEASE)
+        env[:, k] = _smoothstep((t - r0) / (r1 - r0)) * (1.0 - _smoothstep((t - f0) / (f1 - f0)))
+    return plateaus, env
+
+
+def _hand_modulation(t: NDArray[np.float64], reg: NDArray[np.int64], rng: np.random.Generator) -> NDArray[np.float64]:
+    """Relative grip variation (T, N): global force tremor times slow region-wise drift."""
+    f = rng.uniform(6.0, 10.0)
+    tremor = 1.0 + _TREMOR * np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
+    knots = np.arange(0.0, t[-1] + 0.5, 0.25)
+    drift = np.stack(
+        [np.interp(t, knots, rng.normal(0.0, _DRIFT, knots.size)) for _ in FARIA_REGIONS], axis=1
+    )  # (T, R)
+    return tremor[:, None] * (1.0 + drift[:, reg])
+
+
+def _readout(
+    clean: NDArray[np.float64], t: NDArray[np.float64], rate: float, rng: np.random.Generator
+) -> NDArray[np.float64]:
+    """8-bit readings (T, N) of element loads ``clean`` (T, N) [counts]: film noise, flickers, saturation."""
+    loaded = clean > 0.5
+    # element noise: band-limited (the film's response and the readout filter are slower than
+    # the 500 Hz scan): independent N(0, _NOISE) values every _NOISE_PERIOD, linearly interpolated
+    nk = int(np.ceil(t[-1] / _NOISE_PERIOD)) + 2
+    knot_noise = rng.normal(0.0, _NOISE, (nk, clean.shape[1]))
+    pos = t / _NOISE_PERIOD
+    i0 = np.minimum(pos.astype(np.int64), nk - 2)
+    frac = (pos - i0)[:, None]
+    noise = (1.0 - frac) * knot_noise[i0] + frac * knot_noise[i0 + 1]
+    noisy = clean + loaded * noise
+    # unloaded elements: rare short flickers of 1-3 counts
+    spike_start = (~loaded) & (rng.random(clean.shape) < _SPIKE_P * (GLOVE_RATE_HZ / rate))
+    spikes = np.zeros(clean.shape)
+    spikes[spike_start] = rng.integers(1, 4, int(spike_start.sum()))
+    width = max(1, round(_SPIKE_FRAMES * rate / GLOVE_RATE_HZ))
+    c = np.cumsum(np.concatenate([np.zeros((1, clean.shape[1])), spikes]), axis=0)
+    held = c[width:] - c[:-width]
+    noisy += np.concatenate([c[1:width], held])[: clean.shape[0]] * (~loaded)
+    return np.clip(np.rint(noisy), 0.0, GLOVE_SATURATION)
+
+
 def _annotate(
     labels: NDArray[np.str_], t: NDArray[np.float64], settings: DemoSettings, rng: np.random.Generator
 ) -> NDArray[np.str_]:
@@ -340,9 +380,10 @@ def _annotate(
 
 
 def other_glove(make: int) -> tuple[SensorLayout, NDArray[np.int64]]:
-    """Glove make number ``make`` (>= 1; the same number is the same glove for every subject):
-    (layout, columns) with ``columns`` (N',) the elements of Faria's 360-element layout it keeps,
-    in its own order.
+    """Layout of glove make number ``make`` (>= 1; the same number is the same glove for every subject).
+
+    Returns ``(layout, columns)`` with ``columns`` (N',) the elements of Faria's 360-element layout
+    it keeps, in its own order.
 
     Every region keeps 40-100 % of its elements (at least 2, a random subset), the regions are
     stored in a random order and named ``"zone{k:02d}"`` (k = position in that order), the
@@ -365,9 +406,7 @@ def other_glove(make: int) -> tuple[SensorLayout, NDArray[np.int64]]:
         names += [f"{zone}_{j:02d}" for j in range(sel.size)]
         regions += [zone] * sel.size
     cols = np.concatenate(columns)
-    gain = np.asarray(base.calibration.gain)[cols] if base.calibration is not None else None  # type: ignore[union-attr]
-    from pbd.sensing.layout import Calibration
-
+    gain = np.asarray(base.calibration.gain)[cols] if base.calibration is not None else None
     obj = dict(base.object or {})
     obj["regions"] = [f"zone{k:02d}" for k in range(len(order))]
     layout = SensorLayout(
@@ -388,9 +427,7 @@ def other_glove(make: int) -> tuple[SensorLayout, NDArray[np.int64]]:
 def _check_kw(task: str, kw: dict[str, Any], allowed: tuple[str, ...] = ()) -> None:
     unknown = sorted(set(kw) - set(allowed))
     if unknown:
-        raise ConfigError(
-            f"synth task {task!r}: unknown option(s) {unknown}; valid options are {list(allowed) or 'none'}"
-        )
+        raise ConfigError(unknown_choice("option(s)", unknown, allowed, where=f"synth task {task!r}"))
 
 
 def _settings(seed: int, task: str, kw: dict[str, Any], allowed: tuple[str, ...] = ()) -> DemoSettings:
