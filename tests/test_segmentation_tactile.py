@@ -16,6 +16,7 @@ from pbd.errors import ModelFormatError, OutputExistsError, PbdError, Segmentati
 from pbd.logs.demo_log import DemoLog
 from pbd.primitives import PrimitiveSequence
 from pbd.segmentation.tactile import TACTILE_SCHEMA, NotFittedClassifierError, TactilePrimitiveClassifier
+from pbd.segmentation.tactile_boundaries import refine_boundaries
 from pbd.sensing.glove import FARIA_REGIONS
 from pbd.synth.glove_tasks import glove_training, mug_displacement, mug_reorientation
 
@@ -377,3 +378,56 @@ def test_viterbi_matches_reference_and_switch_cost() -> None:
         ll[30 : 30 + length, 1] = 1.0 + d
         states = clf._viterbi(ll, t, rate)
         assert (states == 1).any() == (length * d > cost)
+
+
+# --------------------------------------------------------------------------- boundary placement
+def _generator_labels(log: DemoLog) -> np.ndarray:
+    """Per-frame labels at the generator's own switches (``meta["phases"]``), without the annotator."""
+    out = np.array(log.labels, dtype=object)
+    for ph in log.meta["phases"]:
+        out[(log.time >= ph["start"] - 1e-9) & (log.time <= ph["end"] + 1e-9)] = ph["label"]
+    return out.astype(str)
+
+
+def test_refine_boundaries_moves_to_contact_onset_release_and_crossfade_middle() -> None:
+    t = np.arange(400) / 100.0  # 4 s at 100 Hz, 2 regions
+    h = np.zeros((400, 2))
+    h[100:110, 0] = np.linspace(2.0, 200.0, 10)  # contact starts at frame 100, slowly at first
+    h[110:300, 0] = 200.0
+    # grasp A (region 0) cross-fades into grasp B (region 1) over frames 260..300 (middle 280)
+    w = np.clip((np.arange(400) - 260) / 40.0, 0.0, 1.0)
+    h[:, 1] = 200.0 * w
+    h[260:, 0] = 200.0 * (1.0 - w[260:])
+    h[350:, 1] = 0.0  # B released at frame 350
+    truth = np.r_[np.full(100, 2), np.zeros(180, int), np.ones(70, int), np.full(50, 2)]
+    late = np.r_[np.full(115, 2), np.zeros(155, int), np.ones(78, int), np.full(52, 2)]  # a decoder's path
+    noncontact = np.array([False, False, True])
+    got = refine_boundaries(late, h, h, noncontact, search=25, floor=1.0)
+    assert np.array_equal(got, truth)
+    assert np.array_equal(refine_boundaries(late, h, h, noncontact, search=0, floor=1.0), late)
+    assert t.size == got.size
+
+
+def test_refine_boundaries_keeps_the_sequence_and_a_noise_floor() -> None:
+    rng = np.random.default_rng(0)
+    h = np.abs(rng.normal(0.0, 0.3, (300, 3)))  # noncontact noise well above the floor
+    h[100:200] += 150.0
+    ids = np.r_[np.full(110, 1), np.zeros(95, int), np.full(95, 1)]
+    got = refine_boundaries(ids, h, h, np.array([False, True]), search=20, floor=0.01)
+    change = np.flatnonzero(got[1:] != got[:-1]) + 1
+    assert change.tolist() == [100, 200] and got[0] == 1 and got[150] == 0
+
+
+@pytest.mark.parametrize("rate", [50.0, 120.0, 500.0])
+def test_frame_rate_decoding_at_any_rate_puts_the_switches_where_the_generator_does(rate: float) -> None:
+    """Default settings, another glove make (heldout family's ``other1``), rates 50-500 Hz: the paper's
+    sequences exactly and frame accuracy >= 0.98 against the generator's own switches."""
+    clf = TactilePrimitiveClassifier().fit(glove_training(seed=0, family="heldout", rate=rate))
+    for fn, want in (
+        (mug_reorientation, ["P7"] + ["P1", "P5", "P7"] * 3),
+        (mug_displacement, ["P7", "P3", "P5"]),
+    ):
+        log = fn(seed=11, family="heldout", rate=rate)
+        seq = clf.sequence(log)
+        assert [str(clf.classes_[s.primitive]) for s in seq.segments] == want
+        assert np.mean(clf.classes_[clf.predict_log(log)] == _generator_labels(log)) >= 0.98
