@@ -103,6 +103,22 @@ def _generator_labels(log, raw_meta: dict) -> np.ndarray:
     return out.astype(str)
 
 
+_COLLAR = 0.25
+"""Half-width [s] of the forgiveness collar around reference boundaries (as in diarization scoring)."""
+
+
+def _outside_collar(labels: np.ndarray, t: np.ndarray, collar: float) -> np.ndarray:
+    """Frames (T,) of bool farther than ``collar`` [s] from every switch of ``labels``."""
+    change = t[np.flatnonzero(labels[1:] != labels[:-1]) + 1]
+    if change.size == 0:
+        return np.ones(t.size, dtype=bool)
+    pos = np.searchsorted(change, t)
+    near = np.minimum(
+        np.abs(t - change[np.clip(pos - 1, 0, None)]), np.abs(change[np.clip(pos, None, change.size - 1)] - t)
+    )
+    return near > collar
+
+
 def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv: bool = False) -> None:
     """Faria 5.7.3: decode other subjects' mug tasks with a model trained on one subject.
 
@@ -137,7 +153,7 @@ def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv
         ("mug-displacement", mug_displacement, ["P7", "P3", "P5"]),
     )
     for name, fn, want in tasks:
-        win, frame_h, frame_g, ceiling, exact, clean_ok, exact_h = [], [], [], [], 0, 0, 0
+        win, frame_h, frame_g, ceiling, collar, exact, clean_ok, exact_h = [], [], [], [], [], 0, 0, 0
         levels: dict[str, list[str]] = {}
         rates = []
         for s in test_seeds:
@@ -162,6 +178,8 @@ def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv
             frame_h.append(np.mean(decoded == log.labels))
             frame_g.append(np.mean(decoded == generator))
             ceiling.append(np.mean(generator == log.labels))
+            away = _outside_collar(log.labels, log.time, _COLLAR)
+            collar.append(np.mean(decoded[away] == log.labels[away]))
         n = len(test_seeds)
         print(
             f"{name} (truth {' '.join(want)}), test seeds {test_seeds.start}..{test_seeds.stop - 1}"
@@ -180,7 +198,14 @@ def reproduce(train_seed: int, test_seeds: range, family: str | None = None, csv
             f"  annotator ceiling (the generator's own switches scored against the annotator's labels, what a "
             f"decoder without the annotator's errors gets): mean {np.mean(ceiling):.3f} min {np.min(ceiling):.3f}"
         )
-        print(f"tactile_{family or 'default'}_{name}_hmm_frame_acc_min={np.min(frame_h):.3f} exact={exact_h}/{n}")
+        print(
+            f"  frame-rate HMM outside a +-{_COLLAR:g} s collar of the annotator's boundaries: "
+            f"mean {np.mean(collar):.3f} min {np.min(collar):.3f}"
+        )
+        print(
+            f"tactile_{family or 'default'}_{name}_hmm_frame_acc_min={np.min(frame_h):.3f} exact={exact_h}/{n} "
+            f"generator_acc_min={np.min(frame_g):.3f} annotator_ceiling_min={np.min(ceiling):.3f}"
+        )
         for lab_name in sorted(levels):
             regs, counts = np.unique(levels[lab_name], return_counts=True)
             often = [f"{r} ({c}/{n})" for r, c in zip(regs, counts, strict=True) if c >= 0.8 * n]

@@ -21,10 +21,14 @@ self-transition ``1 - 1/(dwell * rate)``, the rest spread evenly) is decoded wit
 (hmmlearn). The histograms are the window histograms; successive frames are not independent
 observations, so each frame's log-likelihood is divided by the number of frames in half a window
 (:data:`_EVIDENCE_SPAN`): a window's worth of frames carries the evidence of two windows.
-Both choices were compared on the synthetic mug tasks (``python bench/tactile.py --ablation``,
+The Viterbi boundaries are then moved (at most :data:`_BOUNDARY_SEARCH`) to where the continuous
+region means place them (:func:`pbd.segmentation.tactile_boundaries.refine_boundaries`: first or
+last contact next to a noncontact class, midway between the hold profiles between two grasps), since
+the levels see onsets late and added (removed) regions early (late). The choices were compared on
+the ``tune`` family of synthetic mug tasks (``python bench/tactile.py --ablation --family tune``,
 figures in docs/tactile.md): counting a whole window's frames as one observation lets the switch
-cost win over short (~1 s) P1 phases, and levels of a centred 500 ms moving average move every
-boundary by up to a quarter of a second.
+cost win over short (~1 s) P1 phases; without the boundary placement every boundary keeps a
+systematic offset of 0.015-0.07 s.
 
 Primitive ids: class k of ``classes_`` (training labels in natural order, "P2" before "P10") has
 id k, so Faria's "P1".."P7" are ids 0..6 (id = primitive number − 1) whatever the log; the label
@@ -122,7 +126,8 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
     alpha : float
         Laplace (additive) smoothing of the level histograms, > 0.
     smoothing : {"none", "hmm"}
-        "none": Faria's window-by-window MAP; "hmm": Viterbi at frame rate with sticky transitions.
+        "none": Faria's window-by-window MAP; "hmm": Viterbi at frame rate with sticky transitions,
+        boundaries placed on the region means.
     dwell : float
         Expected time [s] in one primitive for ``smoothing="hmm"`` (sets the self-transition).
 
