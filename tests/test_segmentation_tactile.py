@@ -416,6 +416,11 @@ def test_refine_boundaries_keeps_the_sequence_and_a_noise_floor() -> None:
     got = refine_boundaries(ids, h, h, np.array([False, True]), search=20, floor=0.01)
     change = np.flatnonzero(got[1:] != got[:-1]) + 1
     assert change.tolist() == [100, 200] and got[0] == 1 and got[150] == 0
+    # a baseline that never falls to the floor in reach: no onset to find, the decoded boundary stays
+    up = h.copy()
+    up[80:100] += 50.0  # contact-like intensity through the whole search span before the decoded onset
+    got = refine_boundaries(ids, up, up, np.array([False, True]), search=20, floor=0.01)
+    assert (np.flatnonzero(got[1:] != got[:-1]) + 1).tolist() == [110, 200]
 
 
 @pytest.mark.parametrize("rate", [50.0, 120.0, 500.0])

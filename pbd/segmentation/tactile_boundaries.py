@@ -100,15 +100,20 @@ def _noise_floor(total: NDArray[np.float64], floor: float) -> float:
 
 
 def _contact_onset(total: NDArray[np.float64], a0: int, b: int, lo: int, hi: int, floor: float) -> int:
-    """First frame of contact: after the last frame in [lo, hi) at or below the noise floor before contact."""
+    """First frame of contact: after the last frame in [lo, hi) at or below the noise floor before contact.
+
+    The decoded boundary ``b`` is kept when no frame of [lo, hi) is above the floor or none before
+    the contact is at or below it.
+    """
     thr = _noise_floor(total[a0:lo], floor)
     above = total[lo:hi] > thr
     if not above.any():
         return b
     first = int(np.argmax(above))  # first frame above the floor
     quiet = np.flatnonzero(~above[: max(b - lo, first) + 1])
-    start = int(quiet[-1]) + 1 if quiet.size else first
-    return lo + start
+    if quiet.size == 0:  # above the floor all the way back: no onset to find in reach
+        return b
+    return lo + int(quiet[-1]) + 1
 
 
 def _contact_release(total: NDArray[np.float64], b: int, b1: int, lo: int, hi: int, floor: float) -> int:
