@@ -111,3 +111,37 @@ def test_pipeline_round_trip_on_a_glove_of_another_make(tmp_path) -> None:
     assert ex.layout.names == lay.names and ex.rate == pytest.approx(100.0)
     assert ex.readings.shape == (ex.n_frames, lay.n_sensors)
     assert {"index_tip", "Pinky-Proximal", "thumb_middle"} <= set(ex.layout.region_names)
+
+
+@pytest.mark.parametrize("split_palm", [False, True])
+def test_decoding_a_glove_of_another_make_through_csv(tmp_path, split_palm: bool) -> None:
+    """The user's glove (own sensor names, aliases, with or without the palm in three sub-areas) at
+    100 Hz, written as CSV with its layout JSON and imported: the paper's sequences and frame
+    accuracy >= 0.95 with default settings, the classifier trained on that glove's own training log."""
+    import numpy as np
+
+    from pbd.logs.csv_import import import_csv
+    from pbd.segmentation.tactile import TactilePrimitiveClassifier
+    from pbd.synth import TASKS
+
+    lay = user_glove_layout(split_palm=split_palm)
+    lay_path = tmp_path / "glove.json"
+    lay.save_json(lay_path)
+
+    def via_csv(log: DemoLog, name: str) -> DemoLog:
+        rows = ["time," + ",".join(log.layout.names) + ",label"]
+        for t, r, lab in zip(log.time, log.readings.astype(int), log.labels, strict=True):
+            rows.append(f"{t:.4f}," + ",".join(map(str, r.tolist())) + f",{lab}")
+        (tmp_path / f"{name}.csv").write_text("\n".join(rows) + "\n")
+        return import_csv(tmp_path / f"{name}.csv", lay_path)
+
+    clf = TactilePrimitiveClassifier().fit(via_csv(_relabel(TASKS["glove-training"](seed=0), lay), "train"))
+    assert len(clf.regions_) == (17 if split_palm else 15)
+    for task, want in (
+        ("mug-reorientation", ["P7"] + ["P1", "P5", "P7"] * 3),
+        ("mug-displacement", ["P7", "P3", "P5"]),
+    ):
+        log = via_csv(_relabel(TASKS[task](seed=4), lay), task)
+        assert log.rate == pytest.approx(100.0)
+        assert [str(clf.classes_[s.primitive]) for s in clf.sequence(log).segments] == want
+        assert np.mean(clf.classes_[clf.predict_log(log)] == log.labels) >= 0.95

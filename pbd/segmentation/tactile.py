@@ -44,7 +44,7 @@ import os
 import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from hmmlearn.base import BaseHMM
@@ -270,7 +270,7 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
             regs = tuple(regions) if regions is not None else tuple(logs[0].layout.region_names)
             sources = list(sources) if sources is not None else [str(lg.meta.get("source", "")) for lg in logs]
         else:
-            levels, labels, regs = self._training_arrays(X, y, regions)  # type: ignore[arg-type]  # DemoLog lists handled above
+            levels, labels, regs = self._training_arrays(cast(ArrayLike, X), y, regions)  # logs handled above
             sources = []
         if levels.shape[0] == 0:
             raise SegmentationError("no training windows: the training logs are shorter than half a window")
