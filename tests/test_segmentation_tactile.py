@@ -9,11 +9,14 @@ from functools import cache
 import numpy as np
 import pytest
 from sklearn.base import clone
+from sklearn.exceptions import NotFittedError
+from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from pbd.errors import ModelFormatError, OutputExistsError, PbdError, SegmentationError
 from pbd.logs.demo_log import DemoLog
 from pbd.primitives import PrimitiveSequence
-from pbd.segmentation.tactile import TACTILE_SCHEMA, TactilePrimitiveClassifier
+from pbd.segmentation.tactile import TACTILE_SCHEMA, NotFittedClassifierError, TactilePrimitiveClassifier
+from pbd.segmentation.tactile_boundaries import refine_boundaries
 from pbd.sensing.glove import FARIA_REGIONS
 from pbd.synth.glove_tasks import glove_training, mug_displacement, mug_reorientation
 
@@ -120,6 +123,56 @@ def test_sklearn_conventions() -> None:
         TactilePrimitiveClassifier().fit(X, ["a", "a"])
     with pytest.raises(SegmentationError, match="labels y are required"):
         TactilePrimitiveClassifier().fit(X)
+
+
+_LEVELS_NOT_FEATURES = (
+    "X is activation levels in {0, 1, 2} (Faria eq. 5.6), refused otherwise; the check fits continuous features"
+)
+_EXPECTED_FAILED_CHECKS = {
+    name: _LEVELS_NOT_FEATURES
+    for name in (
+        "check_classifier_data_not_an_array",
+        "check_classifiers_classes",
+        "check_classifiers_one_label",
+        "check_classifiers_train",
+        "check_dict_unchanged",
+        "check_dont_overwrite_parameters",
+        "check_dtype_object",
+        "check_estimators_dtypes",
+        "check_estimators_fit_returns_self",
+        "check_estimators_nan_inf",
+        "check_estimators_overwrite_params",
+        "check_estimators_pickle",
+        "check_f_contiguous_array_estimator",
+        "check_fit2d_1feature",
+        "check_fit2d_1sample",
+        "check_fit2d_predict1d",
+        "check_fit_check_is_fitted",
+        "check_fit_idempotent",
+        "check_fit_score_takes_y",
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_n_features_in",
+        "check_n_features_in_after_fitting",
+        "check_pipeline_consistency",
+        "check_positive_only_tag_during_fit",
+        "check_readonly_memmap_input",
+        "check_supervised_y_2d",
+    )
+}
+
+
+@parametrize_with_checks([TactilePrimitiveClassifier()], expected_failed_checks=lambda _: _EXPECTED_FAILED_CHECKS)
+def test_sklearn_estimator_checks(estimator, check) -> None:
+    check(estimator)
+
+
+def test_unfitted_is_sklearn_not_fitted_error() -> None:
+    with pytest.raises(NotFittedClassifierError, match="not fitted") as info:
+        TactilePrimitiveClassifier().predict_proba(np.array([[0, 1]]))
+    assert isinstance(info.value, NotFittedError) and isinstance(info.value, SegmentationError)
+    with pytest.raises(SegmentationError, match="Unknown label type"):
+        TactilePrimitiveClassifier().fit(np.array([[0], [2], [1]]), [0.1, 0.7, 0.35])
 
 
 # --------------------------------------------------------------------------- Faria's reproduction
@@ -325,3 +378,61 @@ def test_viterbi_matches_reference_and_switch_cost() -> None:
         ll[30 : 30 + length, 1] = 1.0 + d
         states = clf._viterbi(ll, t, rate)
         assert (states == 1).any() == (length * d > cost)
+
+
+# --------------------------------------------------------------------------- boundary placement
+def _generator_labels(log: DemoLog) -> np.ndarray:
+    """Per-frame labels at the generator's own switches (``meta["phases"]``), without the annotator."""
+    out = np.array(log.labels, dtype=object)
+    for ph in log.meta["phases"]:
+        out[(log.time >= ph["start"] - 1e-9) & (log.time <= ph["end"] + 1e-9)] = ph["label"]
+    return out.astype(str)
+
+
+def test_refine_boundaries_moves_to_contact_onset_release_and_crossfade_middle() -> None:
+    t = np.arange(400) / 100.0  # 4 s at 100 Hz, 2 regions
+    h = np.zeros((400, 2))
+    h[100:110, 0] = np.linspace(2.0, 200.0, 10)  # contact starts at frame 100, slowly at first
+    h[110:300, 0] = 200.0
+    # grasp A (region 0) cross-fades into grasp B (region 1) over frames 260..300 (middle 280)
+    w = np.clip((np.arange(400) - 260) / 40.0, 0.0, 1.0)
+    h[:, 1] = 200.0 * w
+    h[260:, 0] = 200.0 * (1.0 - w[260:])
+    h[350:, 1] = 0.0  # B released at frame 350
+    truth = np.r_[np.full(100, 2), np.zeros(180, int), np.ones(70, int), np.full(50, 2)]
+    late = np.r_[np.full(115, 2), np.zeros(155, int), np.ones(78, int), np.full(52, 2)]  # a decoder's path
+    noncontact = np.array([False, False, True])
+    got = refine_boundaries(late, h, h, noncontact, search=25, floor=1.0)
+    assert np.array_equal(got, truth)
+    assert np.array_equal(refine_boundaries(late, h, h, noncontact, search=0, floor=1.0), late)
+    assert t.size == got.size
+
+
+def test_refine_boundaries_keeps_the_sequence_and_a_noise_floor() -> None:
+    rng = np.random.default_rng(0)
+    h = np.abs(rng.normal(0.0, 0.3, (300, 3)))  # noncontact noise well above the floor
+    h[100:200] += 150.0
+    ids = np.r_[np.full(110, 1), np.zeros(95, int), np.full(95, 1)]
+    got = refine_boundaries(ids, h, h, np.array([False, True]), search=20, floor=0.01)
+    change = np.flatnonzero(got[1:] != got[:-1]) + 1
+    assert change.tolist() == [100, 200] and got[0] == 1 and got[150] == 0
+    # a baseline that never falls to the floor in reach: no onset to find, the decoded boundary stays
+    up = h.copy()
+    up[80:100] += 50.0  # contact-like intensity through the whole search span before the decoded onset
+    got = refine_boundaries(ids, up, up, np.array([False, True]), search=20, floor=0.01)
+    assert (np.flatnonzero(got[1:] != got[:-1]) + 1).tolist() == [110, 200]
+
+
+@pytest.mark.parametrize("rate", [50.0, 120.0, 500.0])
+def test_frame_rate_decoding_at_any_rate_puts_the_switches_where_the_generator_does(rate: float) -> None:
+    """Default settings, another glove make (heldout family's ``other1``), rates 50-500 Hz: the paper's
+    sequences exactly and frame accuracy >= 0.98 against the generator's own switches."""
+    clf = TactilePrimitiveClassifier().fit(glove_training(seed=0, family="heldout", rate=rate))
+    for fn, want in (
+        (mug_reorientation, ["P7"] + ["P1", "P5", "P7"] * 3),
+        (mug_displacement, ["P7", "P3", "P5"]),
+    ):
+        log = fn(seed=11, family="heldout", rate=rate)
+        seq = clf.sequence(log)
+        assert [str(clf.classes_[s.primitive]) for s in seq.segments] == want
+        assert np.mean(clf.classes_[clf.predict_log(log)] == _generator_labels(log)) >= 0.98
