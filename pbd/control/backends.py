@@ -30,9 +30,9 @@ import numpy as np
 import qpsolvers
 import scipy.sparse as sp
 
-from pbd.errors import ConfigError
+from pbd.errors import ConfigError, unknown_choice
 
-__all__ = ["DaqpBackend", "OsqpBackend", "QpBackend", "QpsolversBackend", "make_backend"]
+__all__ = ["DaqpBackend", "OsqpBackend", "QpBackend", "QpsolversBackend", "check_solver", "make_backend"]
 
 #: Stand-in for an absent bound (DAQP's own infinity is 1e30).
 INF = 1e30
@@ -90,6 +90,7 @@ class DaqpBackend:
         h: np.ndarray | None = None,
         c_changed: bool = True,
     ) -> tuple[np.ndarray | None, str, float]:
+        """Update the DAQP model in place and solve (see :meth:`QpBackend.solve`)."""
         t0 = time.perf_counter()
         if h is not None:
             self._h[:] = h
@@ -158,6 +159,7 @@ class OsqpBackend:
         h: np.ndarray | None = None,
         c_changed: bool = True,
     ) -> tuple[np.ndarray | None, str, float]:
+        """Update the OSQP problem's vectors and matrix values and solve (see :meth:`QpBackend.solve`)."""
         t0 = time.perf_counter()
         values = a[self._index]
         if h is not None:
@@ -197,6 +199,7 @@ class QpsolversBackend:
         h: np.ndarray | None = None,
         c_changed: bool = True,
     ) -> tuple[np.ndarray | None, str, float]:
+        """Solve through ``qpsolvers.solve_problem``, warm-started from the last solution."""
         t0 = time.perf_counter()
         if h is not None:
             self._h = np.array(h, dtype=float)
@@ -215,13 +218,29 @@ class QpsolversBackend:
         return None, f"{self.name}_not_found", dt
 
 
+def check_solver(solver: object, *, where: str | None = None) -> str:
+    """``solver`` if it names an installed qpsolvers solver, else a :class:`ConfigError` listing them."""
+    installed = sorted(qpsolvers.available_solvers)
+    if not isinstance(solver, str) or solver not in installed:
+        raise ConfigError(f"{unknown_choice('QP solver', solver, installed, where=where)} (installed solvers)")
+    return solver
+
+
 def make_backend(solver: str, h: np.ndarray, pattern: np.ndarray, *, fast_path: bool = True) -> QpBackend:
-    """Backend for the qpsolvers solver name ``solver`` (see module docstring)."""
-    if solver not in qpsolvers.available_solvers:
-        raise ConfigError(
-            f"QP solver {solver!r} is not available; installed solvers: "
-            f"{', '.join(sorted(qpsolvers.available_solvers))}"
-        )
+    """Backend for the qpsolvers solver name ``solver`` (see module docstring).
+
+    Parameters
+    ----------
+    solver:
+        An installed qpsolvers solver name (else :class:`~pbd.errors.ConfigError`).
+    h:
+        ``(N, N)`` constant Hessian.
+    pattern:
+        ``(R, N)`` bool structural pattern of the constraint matrix.
+    fast_path:
+        Use the persistent DAQP / OSQP workspaces (else every solver goes through qpsolvers).
+    """
+    check_solver(solver)
     if fast_path and solver == "daqp":
         return DaqpBackend(h, pattern.shape[0])
     if fast_path and solver == "osqp":

@@ -130,7 +130,7 @@ class FrictionPyramid:
         return c * t1[:, None, :] + s * t2[:, None, :] - self.inner_mu * n[:, None, :]
 
     def contains(self, forces: np.ndarray, normals: np.ndarray, *, tol: float = 1e-9) -> np.ndarray:
-        """``(M,)`` bool: is each force ``(M, 3)`` [N] inside its pyramid (within ``tol`` [N])?"""
+        """``(M,)`` bool: whether each force ``(M, 3)`` [N] is inside its pyramid (within ``tol`` [N])."""
         a = self.facet_rows(normals)
         f = np.asarray(forces, dtype=float).reshape(-1, 3)
         return np.all(np.einsum("mkj,mj->mk", a, f) <= tol, axis=1)

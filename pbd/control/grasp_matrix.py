@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pbd.control.input_error import ControlInputError
+
 __all__ = ["grasp_matrix", "skew"]
 
 
@@ -39,26 +41,42 @@ def skew(v: np.ndarray) -> np.ndarray:
     return out
 
 
-def grasp_matrix(positions: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
+def grasp_matrix(
+    positions: np.ndarray, origin: np.ndarray | None = None, *, out: np.ndarray | None = None
+) -> np.ndarray:
     """Grasp matrix of point contacts with friction.
 
     Parameters
     ----------
     positions:
-        ``(M, 3)`` [m] contact points, world frame.
+        ``(M, 3)`` [m] contact points, in the frame the forces and the wrench are expressed in
+        (the world frame in the controller).
     origin:
-        ``(3,)`` [m] point the torque is taken about (default: world origin).
+        ``(3,)`` [m] point the torque is taken about, same frame (default: the frame's origin).
+    out:
+        Optional C-contiguous ``(6, 3M)`` array to write the matrix into (no allocation for it).
 
     Returns
     -------
     ``(6, 3M)``: rows 0–2 map the stacked forces ``f = (f_1, …, f_M)`` [N] to the net force,
-    rows 3–5 to the net torque about ``origin`` [N·m].
+    rows 3–5 to the net torque about ``origin`` [N·m] (``out`` when given).
+
+    Examples
+    --------
+    >>> g = grasp_matrix(np.array([[0.1, 0.0, 0.0]]))
+    >>> (g @ np.array([0.0, 1.0, 0.0])).tolist()  # a push along y at x = 0.1 m: torque about z
+    [0.0, 1.0, 0.0, 0.0, 0.0, 0.1]
     """
     p = np.asarray(positions, dtype=float).reshape(-1, 3)
     if origin is not None:
         p = p - np.asarray(origin, dtype=float).reshape(3)
     m = p.shape[0]
-    g = np.empty((6, m, 3))
+    if out is None:
+        g = np.empty((6, m, 3))
+    else:
+        if out.shape != (6, 3 * m) or not out.flags.c_contiguous:
+            raise ControlInputError(f"grasp_matrix: out must be a C-contiguous (6, {3 * m}) array, got {out.shape}")
+        g = out.reshape(6, m, 3)
     g[:3] = np.eye(3)[:, None, :]
     g[3:] = np.moveaxis(skew(p), 0, 1)  # (3, M, 3): row i of [p_j]x for contact j
-    return g.reshape(6, 3 * m)
+    return g.reshape(6, 3 * m) if out is None else out

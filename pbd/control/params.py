@@ -8,6 +8,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from pbd.control.backends import check_solver
+from pbd.control.input_error import ControlInputError
 from pbd.errors import ConfigError, shorten
 from pbd.params import Params, check_number
 
@@ -18,45 +20,58 @@ __all__ = ["ControllerParams"]
 class ControllerParams(Params):
     """Gains, bounds and solver options of the grasp-force controller; one default per parameter.
 
+    Validated on construction: a bad value is a :class:`~pbd.control.ControlInputError` (a
+    :class:`~pbd.errors.ConfigError` and a ``ValueError``) naming the field and the value; an
+    unknown field given to :meth:`~pbd.params.Params.from_mapping` or
+    :meth:`~pbd.params.Params.replace` a :class:`~pbd.errors.ConfigError` listing the valid ones.
+
     Attributes
     ----------
     mu : float
-        Friction coefficient of the controller's friction pyramids (> 0).
+        Friction coefficient the QP assumes (> 0; true cone, the QP uses its inner pyramid).
     facets : int
-        Sides of each friction pyramid (>= 3).
+        Sides of each inner friction pyramid (>= 3).
     f_min, f_max : float [N]
-        Normal-force bounds of an active contact (0 <= f_min < f_max; f_max may be inf).
+        Normal-force bounds of an active contact (0 <= f_min <= f_max; f_max may be inf).
     solver : str
-        QP backend (:mod:`pbd.control.backends`).
+        An installed qpsolvers solver name; ``"daqp"`` and ``"osqp"`` use persistent fast paths
+        (:mod:`pbd.control.backends`), others go through ``qpsolvers.solve_problem``.
     fast_path : bool
-        Use the preallocated native-solver path when the backend has one.
+        ``False`` sends every solver through ``qpsolvers.solve_problem``.
     regularization : float
-        Tikhonov weight of the force QP (>= 0).
+        ``ε`` >= 0 of the objective ``‖f − f*‖² + ε‖f‖²``.
     torque_fraction : float
-        Share of each joint's torque limit the QP may use (0 < x <= 1).
+        ``ρ`` in (0, 1]: share of each joint's torque limit the contact forces may use (the rest
+        is head-room for the posture term).
     kp, kd : float or (n_joints,) array
-        Posture stiffness [N m/rad] and damping [N m s/rad] (>= 0).
+        Initial posture gains [N m/rad], [N m s/rad] (>= 0).
     posture : str, (n_joints,) array or None
-        Posture the null-space term holds (a named posture of the robot file, joint angles, or
-        None for the hand's default).
+        Desired posture: a name of the robot's postures, joint angles [rad] (``hand.joint_names``
+        order), or None for ``"pre_grasp"`` if the hand has it, else the middle of the joint range.
     force_gain : float
-        Proportional force feedback gain (>= 0).
+        ``K_f`` >= 0 [-]: proportional feedback on measured forces (0 = pure feed-forward).
     joint_damping : float or (n_joints,) array
-        Extra joint damping [N m s/rad] (>= 0).
+        ``D`` [N m s/rad] applied to every joint, also in contact (>= 0).
     ramp_time : float [s]
-        Duration of a force-target ramp (>= 0).
+        Default duration of a force-target ramp (>= 0).
     singular_damping : float
-        Damping of the contact-Jacobian pseudo-inverse (>= 0).
+        ``λ`` > 0 of the damped null-space projector.
     wrench_weight : float
-        Weight of the soft object-wrench term (>= 0; 0 switches it off).
+        ``ρ`` >= 0 of the soft object-wrench term ``ρ‖S(G f − w)‖²``, used when the targets come
+        with a wrench (0 switches it off).
     wrench_length : float [m]
-        Length that makes moments commensurate with forces in the wrench term (> 0).
+        ``L`` > 0: torques are divided by ``L`` in that term so that force and torque errors weigh alike.
     force_integral_gain : float [1/s]
-        Integral force feedback gain (>= 0; 0 switches it off).
+        ``K_i`` >= 0 of the integral force feedback on measured forces (0 switches it off):
+        ``z_j ← clip(z_j + K_i Δt (f_j^cmd − f_j^meas), ±b_j)`` per step, ``τ += Σ_j J_jᵀ z_j``. It
+        removes the steady force error joint friction leaves under feed-forward control. Default
+        100 /s (``K_i Δt = 0.1`` at 1 kHz: a 10 ms time constant), what every ``pbd run`` uses; see
+        ``docs/control.md`` for the measured sweep.
     integral_bound : float [N]
-        Largest integral correction per contact (>= 0).
+        ``b`` >= 0: each component of ``z_j`` within ``±(b + b_rel |f_j|)`` (anti-windup).
     integral_bound_rel : float
-        Largest integral correction as a share of the target force (>= 0).
+        ``b_rel`` >= 0 of that clamp, ``|f_j|`` the larger of contact ``j``'s ramp start and goal
+        magnitudes.
     """
 
     what: ClassVar[str] = "controller parameter"
@@ -78,31 +93,43 @@ class ControllerParams(Params):
     singular_damping: float = 1e-5
     wrench_weight: float = 0.0
     wrench_length: float = 0.05
-    force_integral_gain: float = 0.0
+    force_integral_gain: float = 100.0
     integral_bound: float = 2.0
     integral_bound_rel: float = 0.5
 
     def __post_init__(self) -> None:
-        """Validate every field (:class:`~pbd.errors.ConfigError` naming the field and value)."""
+        """Validate every field (:class:`~pbd.control.ControlInputError` naming the field and value)."""
+        try:
+            self._validate()
+        except ControlInputError:
+            raise
+        except ConfigError as exc:
+            raise ControlInputError(str(exc)) from None
+
+    def _validate(self) -> None:
         check_number(self, "mu", low=0.0, low_open=True)
         check_number(self, "facets", low=3, integer=True)
         check_number(self, "f_min", low=0.0)
-        check_number(self, "f_max", low=0.0, low_open=True, allow_inf=True)
-        if not self.f_min < self.f_max:
-            raise ConfigError(f"ControllerParams: f_min ({self.f_min:g} N) must be below f_max ({self.f_max:g} N)")
-        if not isinstance(self.solver, str) or not self.solver:
-            raise ConfigError(f"ControllerParams.solver must be a solver name, got {shorten(self.solver)}")
+        check_number(self, "f_max", low=0.0, allow_inf=True)
+        if not self.f_min <= self.f_max:
+            raise ConfigError(f"ControllerParams: f_min ({self.f_min:g} N) must not exceed f_max ({self.f_max:g} N)")
+        check_solver(self.solver, where="ControllerParams.solver")
         if not isinstance(self.fast_path, bool):
             raise ConfigError(f"ControllerParams.fast_path must be true or false, got {shorten(self.fast_path)}")
         check_number(self, "regularization", low=0.0)
         check_number(self, "torque_fraction", low=0.0, low_open=True, high=1.0)
         for name in ("kp", "kd", "joint_damping"):
             _check_gain(self, name)
-        for name in ("force_gain", "ramp_time", "singular_damping", "wrench_weight", "force_integral_gain"):
+        if not (self.posture is None or isinstance(self.posture, str) or _numeric(self.posture)):
+            raise ConfigError(
+                f"ControllerParams.posture must be a posture name, joint angles or None, got {shorten(self.posture)}"
+            )
+        for name in ("force_gain", "ramp_time", "wrench_weight", "force_integral_gain"):
             check_number(self, name, low=0.0)
-        check_number(self, "wrench_length", low=0.0, low_open=True)
-        check_number(self, "integral_bound", low=0.0, allow_inf=True)
-        check_number(self, "integral_bound_rel", low=0.0, allow_inf=True)
+        for name in ("singular_damping", "wrench_length"):
+            check_number(self, name, low=0.0, low_open=True)
+        check_number(self, "integral_bound", low=0.0)
+        check_number(self, "integral_bound_rel", low=0.0)
 
 
 def _check_gain(owner: ControllerParams, name: str) -> None:

@@ -49,7 +49,7 @@ class ForceRamp:
 
     @property
     def done(self) -> bool:
-        """Has the ramp reached its goal?"""
+        """Whether the ramp has reached its goal."""
         return self._s >= 1.0
 
     @property
