@@ -2,7 +2,8 @@
 
 Allegro right hand in its default prism grasp (``pbd.robot.grasp_posture``), free prism, force
 targets from ``optimal_contact_forces`` holding it against gravity (μ = 0.5, f_min = 1 N), ramped in
-over 0.2 s, then held; 1.5 s at 1 kHz. For three controller variants — feed-forward, with force
+over 0.2 s, then held; 1.5 s at 1 kHz; integral force feedback off (``force_integral_gain=0``).
+For three controller variants — feed-forward, with force
 feedback (``force_gain=0.5``), with the soft object-wrench term (``wrench_weight=100``) — prints the
 object's drift, the median / max ``|f_measured − f_commanded|`` after 0.3 s (MuJoCo's contact forces
 on the prism per fingertip), fallbacks and final contacts.
@@ -48,7 +49,7 @@ def main() -> None:
     ):
         scene.reset()
         scene.set_q(q0)
-        ctrl = GraspForceController(hand, mu=0.8, posture=q0, ramp_time=0.2, **params)
+        ctrl = GraspForceController(hand, mu=0.8, posture=q0, ramp_time=0.2, force_integral_gain=0.0, **params)
         ctrl.set_targets(
             targets, points, normals, np.ones(4, bool), wrench=wrench if use_wrench else None, origin=centre
         )

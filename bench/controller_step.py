@@ -13,7 +13,8 @@ the grasp-force QP solution holding the prism against gravity (``optimal_contact
 
 The same run also times the QP alone through ``qpsolvers.solve_problem`` (what the DAQP fast path
 avoids), the OSQP fast path, and the step with measured contact forces and points, without and with
-the integral force feedback (``force_integral_gain=100``), interleaved on the same inputs (the
+the integral force feedback (``force_integral_gain=100``, the default; the other controllers here
+pass 0), interleaved on the same inputs (the
 contact reading itself is not timed). Last line:
 ``controller_step_us=<median> mj_step_us=<median> ratio=<controller/mj_step>``.
 
@@ -75,7 +76,7 @@ def main() -> None:
     scene.set_q(q0)
     m, d = scene.model, scene.data
 
-    controller = GraspForceController(hand, solver=args.solver, mu=0.8, posture=q0)
+    controller = GraspForceController(hand, solver=args.solver, mu=0.8, posture=q0, force_integral_gain=0.0)
     controller.set_targets(targets, points, normals, np.ones(4, bool), ramp_time=0.05)
     # warm up (allocations, first DAQP setup)
     for k in range(50):
@@ -104,7 +105,7 @@ def main() -> None:
         t0 = perf()
         qpsolvers.solve_problem(problem, solver="daqp")
         qps_t.append(perf() - t0)
-    osqp_ctrl = GraspForceController(hand, solver="osqp", mu=0.8, posture=q0)
+    osqp_ctrl = GraspForceController(hand, solver="osqp", mu=0.8, posture=q0, force_integral_gain=0.0)
     osqp_ctrl.set_targets(targets, points, normals, np.ones(4, bool), ramp_time=0.0)
     osqp_t = []
     q, dq = scene.q, scene.qdot
@@ -116,7 +117,7 @@ def main() -> None:
     # with measurements (contact forces and points from the simulator): the same step without and with
     # the integral force feedback, interleaved on the same inputs; the first one drives the simulation
     scene.set_q(q0)
-    meas = GraspForceController(hand, solver=args.solver, mu=0.8, posture=q0)
+    meas = GraspForceController(hand, solver=args.solver, mu=0.8, posture=q0, force_integral_gain=0.0)
     integ = GraspForceController(hand, solver=args.solver, mu=0.8, posture=q0, force_integral_gain=100.0)
     for c in (meas, integ):
         c.set_targets(targets, points, normals, np.ones(4, bool), ramp_time=0.05)

@@ -314,6 +314,10 @@ class GraspForceController:
 
     def set_targets_from(self, targets: TargetsLike, *, ramp_time: float | None = None) -> None:
         """:meth:`set_targets` from an object with ``forces``, ``normals`` (+ ``points``, ``active``)."""
+        if not (hasattr(targets, "forces") and hasattr(targets, "normals")):
+            raise ControlInputError(
+                f"targets must have forces and normals (M, 3) arrays (e.g. PrimitiveTargets), got {shorten(targets)}"
+            )
         points = getattr(targets, "points", None)
         if points is None:
             points = getattr(targets, "positions", None)

@@ -17,6 +17,8 @@ from pbd.control.input_error import ControlInputError
 
 __all__ = ["grasp_matrix", "skew"]
 
+_EYE_ROWS = np.eye(3)[:, None, :]  # (3, 1, 3): rows 0-2 of the grasp matrix, per contact
+
 
 def skew(v: np.ndarray) -> np.ndarray:
     r"""Cross-product matrices :math:`[v]_\times`.
@@ -77,6 +79,9 @@ def grasp_matrix(
         if out.shape != (6, 3 * m) or not out.flags.c_contiguous:
             raise ControlInputError(f"grasp_matrix: out must be a C-contiguous (6, {3 * m}) array, got {out.shape}")
         g = out.reshape(6, m, 3)
-    g[:3] = np.eye(3)[:, None, :]
-    g[3:] = np.moveaxis(skew(p), 0, 1)  # (3, M, 3): row i of [p_j]x for contact j
+    g[:3] = _EYE_ROWS
+    # rows 3-5: row i of [p_j]x for contact j (as skew(p), written in place)
+    g[3, :, 0], g[3, :, 1], g[3, :, 2] = 0.0, -p[:, 2], p[:, 1]
+    g[4, :, 0], g[4, :, 1], g[4, :, 2] = p[:, 2], 0.0, -p[:, 0]
+    g[5, :, 0], g[5, :, 1], g[5, :, 2] = -p[:, 1], p[:, 0], 0.0
     return g.reshape(6, 3 * m) if out is None else out
