@@ -59,7 +59,7 @@ from pbd.control.contact_kinematics import ContactKinematics
 from pbd.control.fallback import project_into_cone, scale_into_limits
 from pbd.control.force_qp import ContactForceQP
 from pbd.control.friction import FrictionPyramid
-from pbd.control.input_error import ControlInputError
+from pbd.control.input_error import ControlInputError, float_array
 from pbd.control.integral_feedback import IntegralForceFeedback
 from pbd.control.params import ControllerParams
 from pbd.control.ramp import ForceRamp
@@ -75,14 +75,6 @@ if TYPE_CHECKING:
 __all__ = ["ControllerStep", "GraspForceController"]
 
 
-def _float_array(value: object, name: str) -> np.ndarray:
-    """``value`` as a new float array (:class:`ControlInputError` if it is not numeric)."""
-    try:
-        return np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ControlInputError(f"{name} must be a numeric array, got {shorten(value)}") from None
-
-
 def _resolve_params(params: ControllerParams | Mapping[str, Any] | None, overrides: dict[str, Any]) -> ControllerParams:
     """``params`` (or the defaults) with the keyword ``overrides`` applied (unknown names refused)."""
     if isinstance(params, ControllerParams):
@@ -94,7 +86,7 @@ def _resolve_params(params: ControllerParams | Mapping[str, Any] | None, overrid
 
 def _checked_forces(forces: np.ndarray, active: np.ndarray | None, m: int) -> tuple[np.ndarray, np.ndarray]:
     """Force targets ``(M, 3)`` [N] (inactive rows zeroed) and the ``(M,)`` bool contacts under force control."""
-    f = _float_array(forces, "forces")
+    f = float_array(forces, "forces")
     if f.shape != (m, 3):
         raise ControlInputError(f"forces must be a ({m}, 3) array [N] (one row per fingertip), got {f.shape}")
     finite = np.isfinite(f).all(axis=1)
@@ -155,6 +147,7 @@ class GraspForceController:
         self.n_contacts = m = len(hand.fingertips)
         self.pyramid = FrictionPyramid(p.mu, p.facets)
         self.torque_limit = per_joint(hand.torque_limit, n, "torque_limit")
+        self.torque_limit.flags.writeable = False  # the parts hold it (and its negation)
         lower = np.asarray(getattr(hand, "lower", np.full(n, -np.inf)), dtype=float)
         upper = np.asarray(getattr(hand, "upper", np.full(n, np.inf)), dtype=float)
         self._kin = ContactKinematics(hand)
@@ -306,7 +299,7 @@ class GraspForceController:
         """
         if isinstance(q_des, str):
             q_des = self.hand.posture(q_des)
-        q = _float_array(q_des, "posture")
+        q = float_array(q_des, "posture")
         if q.shape != (self.n_joints,) or not np.isfinite(q).all():
             raise ControlInputError(f"posture must be a finite ({self.n_joints},) vector in hand.joint_names order")
         self._law.set_posture(q)
@@ -378,7 +371,7 @@ class GraspForceController:
         if normals is not None:
             self._set_normals(normals, act)
         if points is not None:
-            pts = _float_array(points, "points")
+            pts = float_array(points, "points")
             if pts.size != 3 * m:
                 raise ControlInputError(f"points must be a ({m}, 3) array [m], got shape {pts.shape}")
             self._points = pts.reshape(m, 3)
@@ -392,7 +385,7 @@ class GraspForceController:
         """Take the unit normals of ``normals`` ``(M, 3)`` for the contacts they may change."""
         m = self.n_contacts
         self._normals_given = True
-        nv = _float_array(normals, "normals")
+        nv = float_array(normals, "normals")
         if nv.shape != (m, 3):
             raise ControlInputError(f"normals must be a ({m}, 3) array, got {nv.shape}")
         nv[~np.isfinite(nv).all(axis=1)] = 0.0  # unknown normal: treated as absent

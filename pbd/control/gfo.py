@@ -25,11 +25,12 @@ import numpy as np
 import qpsolvers
 import scipy.sparse as sp
 
+from pbd.control.backends import check_solver
 from pbd.control.contact_forces import ContactForces
 from pbd.control.friction import FrictionPyramid
 from pbd.control.grasp_matrix import grasp_matrix
-from pbd.control.input_error import ControlInputError
-from pbd.errors import ConfigError, InfeasibleTargetError
+from pbd.control.input_error import ControlInputError, float_array
+from pbd.errors import InfeasibleTargetError
 
 __all__ = [
     "build_grasp_force_problem",
@@ -43,8 +44,8 @@ RESIDUAL_TOL = 1e-6
 
 
 def _as_contacts(positions: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    p = np.asarray(positions, dtype=float)
-    n = np.asarray(normals, dtype=float)
+    p = float_array(positions, "positions")
+    n = float_array(normals, "normals")
     if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] == 0:
         raise ControlInputError(f"positions must have shape (M, 3) with M >= 1, got {p.shape}")
     if n.shape != p.shape:
@@ -59,16 +60,29 @@ def _as_contacts(positions: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray
 
 
 def _per_contact_mu(mu: float | np.ndarray, m: int) -> np.ndarray:
-    mus = np.broadcast_to(np.asarray(mu, dtype=float), (m,)).copy()
+    try:
+        mus = np.broadcast_to(float_array(mu, "mu"), (m,)).copy()
+    except ValueError as exc:  # a shape that does not broadcast to (M,)
+        if isinstance(exc, ControlInputError):
+            raise
+        mus = np.full(m, np.nan)
     if not np.all(np.isfinite(mus) & (mus > 0)):
         raise ControlInputError(f"mu must be positive and finite (scalar or (M,)={m}), got {mu!r}")
     return mus
 
 
+def _newtons(value: float, name: str) -> float:
+    """A force bound as a float [N] (:class:`ControlInputError` if it is not a number)."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ControlInputError(f"{name} must be a number of newtons, got {value!r}") from None
+
+
 def _weights(weights: np.ndarray | None, m: int) -> np.ndarray:
     if weights is None:
         return np.ones(3 * m)
-    w = np.asarray(weights, dtype=float)
+    w = float_array(weights, "weights")
     if w.shape == (m,):
         w = np.repeat(w, 3)
     elif w.shape in ((m, 3), (3 * m,)):
@@ -154,9 +168,10 @@ def build_grasp_force_problem(
     p, n = _as_contacts(positions, normals)
     m = p.shape[0]
     mus = _per_contact_mu(mu, m)
-    w = np.asarray(wrench, dtype=float).reshape(-1)
+    w = float_array(wrench, "wrench").reshape(-1)
     if w.shape != (6,) or not np.all(np.isfinite(w)):
         raise ControlInputError(f"wrench must be a finite (6,) vector (force, torque), got shape {w.shape}")
+    f_min, f_max = _newtons(f_min, "f_min"), _newtons(f_max, "f_max")
     if not (np.isfinite(f_min) and f_min >= 0):
         raise ControlInputError(f"f_min must be finite and >= 0 [N], got {f_min!r}")
     if np.isnan(f_max):
@@ -168,7 +183,7 @@ def build_grasp_force_problem(
     if regularization < 0:
         raise ControlInputError(f"regularization must be >= 0, got {regularization!r}")
     wdiag = _weights(weights, m)
-    ref = np.zeros(3 * m) if reference is None else np.asarray(reference, dtype=float).reshape(-1)
+    ref = np.zeros(3 * m) if reference is None else float_array(reference, "reference").reshape(-1)
     if ref.shape != (3 * m,) or not np.all(np.isfinite(ref)):
         raise ControlInputError(f"reference must be finite with shape (M, 3)=({m}, 3)")
     if np.any(wdiag + regularization <= 0):
@@ -186,11 +201,7 @@ def build_grasp_force_problem(
 
 
 def _check_solver(solver: str) -> None:
-    if solver not in qpsolvers.available_solvers:
-        raise ConfigError(
-            f"QP solver {solver!r} is not available; installed solvers: "
-            f"{', '.join(sorted(qpsolvers.available_solvers))}"
-        )
+    check_solver(solver, where="solver")
 
 
 def _solve(problem: qpsolvers.Problem, solver: str, initvals: np.ndarray | None) -> np.ndarray | None:

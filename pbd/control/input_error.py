@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from pbd.errors import ConfigError
+import numpy as np
 
-__all__ = ["ControlInputError"]
+from pbd.errors import ConfigError, shorten
+
+__all__ = ["ControlInputError", "float_array"]
 
 
 class ControlInputError(ConfigError, ValueError):
@@ -13,3 +15,11 @@ class ControlInputError(ConfigError, ValueError):
     A :class:`pbd.errors.ConfigError` (so the CLI and batch runs report it in one line, like every
     user-caused error) and a :class:`ValueError` (what numpy-style code and existing callers expect).
     """
+
+
+def float_array(value: object, name: str) -> np.ndarray:
+    """``value`` as a new float array; :class:`ControlInputError` naming ``name`` if it is not numeric."""
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ControlInputError(f"{name} must be a numeric array, got {shorten(value)}") from None

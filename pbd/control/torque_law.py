@@ -80,7 +80,7 @@ class TorqueLaw:
         self._any_damping = bool(self.joint_damping.any())
         self._lambda2_eye = singular_damping**2 * np.eye(3 * n_contacts)
         self._jj = np.zeros((3 * n_contacts, 3 * n_contacts))
-        self._neg_limit = np.empty(n)
+        self._neg_limit = -torque_limit
         self._tmp_n = np.empty(n)
         self.q_des = 0.5 * (np.clip(lower, -np.pi, np.pi) + np.clip(upper, -np.pi, np.pi))
 
@@ -167,7 +167,7 @@ class TorqueLaw:
         if not math.isfinite(tau.dot(tau)):
             return None
         limit = self.torque_limit
-        clipped = np.maximum(tau, np.negative(limit, out=self._neg_limit))
+        clipped = np.maximum(tau, self._neg_limit)
         np.minimum(clipped, limit, out=clipped)
         # equal bytes ⇒ equal values (the common, unsaturated case); else compare as numbers
         saturated = clipped.tobytes() != tau.tobytes() and bool((clipped != tau).any())
