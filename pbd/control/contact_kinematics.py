@@ -113,7 +113,12 @@ class ContactKinematics:
             pin.computeJointJacobians(model, data, q)
         self._update_points(q, contact_points, with_jacobians)
         if with_jacobians:
-            self._update_jacobians()
+            # J_j = (J_lin − [p_j]_× J_ang) M_j for all contacts at once: p (M, 3) @ (ε : J_ang) (3, 3n)
+            np.matmul(self._levi_civita, self._jw_ang, out=self._eps_j)
+            np.matmul(self.points, self._eps_flat, out=self._cross)
+            np.subtract(self._jw_lin, self._cross_3, out=self.jac)
+            self.jac *= self._jac_mask
+            self._dirty = True
         elif self._dirty:
             self.jac.fill(0.0)
             self._dirty = False
@@ -140,14 +145,6 @@ class ContactKinematics:
         points += self.tip_offset
         if contact_points is not None:
             np.copyto(points, cp, where=ok[:, None])
-
-    def _update_jacobians(self) -> None:
-        r"""``J_j = (J_lin − [p_j]_× J_ang) M_j`` for all contacts at once: ``p (M, 3) @ (ε : J_ang) (3, 3n)``."""
-        np.matmul(self._levi_civita, self._jw_ang, out=self._eps_j)
-        np.matmul(self.points, self._eps_flat, out=self._cross)
-        np.subtract(self._jw_lin, self._cross_3, out=self.jac)
-        self.jac *= self._jac_mask
-        self._dirty = True
 
     def clear(self) -> None:
         """Zero the Jacobians (after a reset)."""

@@ -520,7 +520,7 @@ class GraspForceController:
         qp.set_torque_rows(kin.jstack, g)
         # targets of contacts not under force control are zero (ramp goal and release both end at 0);
         # once the ramp is done (and no soft wrench term rewrites it) c stays as it is
-        c_changed = qp.set_targets(targets, self._ramp.done)
+        c_changed = not qp.c_final and qp.set_targets(targets, self._ramp.done)
         h_new = None
         if self._wrench.on:
             h_new = self._wrench.add_to(qp.c, kin.points, active, t)

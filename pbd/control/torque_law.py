@@ -126,41 +126,34 @@ class TorqueLaw:
         tau_posture = np.subtract(self.q_des, q)
         tau_posture *= self.kp
         tau_posture -= np.multiply(self.kd, dq, out=self._tmp_n)
-        if contact is not None:
+        if contact is None:
+            tau = g + tau_posture
+        else:
+            # τ = g + τ_p + Jᵀ w, w = f − y + K_f e + z, y = (J Jᵀ + λ² I)⁻¹ J τ_p (null-space projection of τ_p)
             jstack, f = contact
-            tau = jstack.T @ self._contact_wrench(jstack, f, tau_posture, measured_forces, active, integral)
+            fvec = f.reshape(-1)
+            jj = self._jj
+            np.matmul(jstack, jstack.T, out=jj)
+            jj += self._lambda2_eye
+            # jj is symmetric: its transpose is the Fortran-ordered matrix LAPACK wants (no copy)
+            w = fvec - _dposv(jj.T, jstack @ tau_posture, overwrite_a=1, overwrite_b=1)[1]
+            if self.force_gain > 0 and measured_forces is not None:
+                w += self._force_feedback(fvec, measured_forces, active)
+            if integral is not None:
+                w += integral
+            tau = jstack.T @ w
             tau += g
             tau += tau_posture
-        else:
-            tau = g + tau_posture
         if self._any_damping:
             tau -= self.joint_damping * dq
         return tau
 
-    def _contact_wrench(
-        self,
-        jstack: np.ndarray,
-        f: np.ndarray,
-        tau_posture: np.ndarray,
-        measured_forces: np.ndarray | None,
-        active: np.ndarray,
-        integral: np.ndarray | None,
-    ) -> np.ndarray:
-        """``f − y + K_f e + z`` ``(3M,)`` [N], ``y = (J Jᵀ + λ² I)⁻¹ J τ_p`` (null-space projection of ``τ_p``)."""
+    def _force_feedback(self, fvec: np.ndarray, measured_forces: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """``K_f (f − f_meas)`` ``(3M,)`` [N] on the measured contacts under force control (else 0)."""
         m = self.n_contacts
-        fvec = f.reshape(-1)
-        jj = self._jj
-        np.matmul(jstack, jstack.T, out=jj)
-        jj += self._lambda2_eye
-        # jj is symmetric: its transpose is the Fortran-ordered matrix LAPACK wants (no copy)
-        w = fvec - _dposv(jj.T, jstack @ tau_posture, overwrite_a=1, overwrite_b=1)[1]
-        if self.force_gain > 0 and measured_forces is not None:
-            err = fvec.reshape(m, 3) - np.asarray(measured_forces, dtype=float).reshape(m, 3)
-            err[~(np.isfinite(err).all(axis=1) & active)] = 0.0
-            w += self.force_gain * err.reshape(-1)
-        if integral is not None:
-            w += integral
-        return w
+        err = fvec.reshape(m, 3) - np.asarray(measured_forces, dtype=float).reshape(m, 3)
+        err[~(np.isfinite(err).all(axis=1) & active)] = 0.0
+        return self.force_gain * err.reshape(-1)
 
     def clip(self, tau: np.ndarray) -> tuple[np.ndarray, bool] | None:
         """``(τ clipped to ±torque_limit (a new array), saturated?)``, or None if ``τ`` is not finite."""
