@@ -107,3 +107,21 @@ def test_per_joint_gains_of_the_wrong_length_are_refused(hand):
 def test_targets_without_forces_or_normals_are_refused(hand):
     with pytest.raises(ControlInputError, match="forces and normals"):
         GraspForceController(hand, {"mu": 0.7})
+
+
+def test_per_joint_values_are_stored_as_tuples_so_params_compare_and_hash():
+    a = ControllerParams(kp=np.full(3, 0.5), posture=np.array([0.1, 0.2, 0.3]), joint_damping=[0.0, 0.1, 0.0])
+    b = ControllerParams(kp=(0.5, 0.5, 0.5), posture=[0.1, 0.2, 0.3], joint_damping=(0.0, 0.1, 0.0))
+    assert a == b and hash(a) == hash(b)
+    assert a.kp == (0.5, 0.5, 0.5) and a.posture == (0.1, 0.2, 0.3)
+    assert a != b.replace(kd=0.02)
+    with pytest.raises(ControlInputError, match="posture"):
+        ControllerParams(posture=np.zeros((2, 2)))
+
+
+def test_array_posture_and_gains_reach_the_controller(hand):
+    q = hand.posture("open")
+    ctrl = GraspForceController(hand, posture=q, kp=np.linspace(0.1, 0.4, hand.n_joints))
+    np.testing.assert_array_equal(ctrl.posture, np.clip(q, hand.lower, hand.upper))
+    np.testing.assert_array_equal(ctrl.kp, np.linspace(0.1, 0.4, hand.n_joints))
+    assert isinstance(ctrl.params.posture, tuple)

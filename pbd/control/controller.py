@@ -198,10 +198,12 @@ class GraspForceController:
         self._kin.set_normals(self._normals)
         self._set_mode_bounds()
 
-    def _default_posture(self, posture: str | np.ndarray | None) -> str | np.ndarray:
+    def _default_posture(self, posture: str | tuple[float, ...] | np.ndarray | None) -> str | np.ndarray:
         """``posture``, else the hand's ``pre_grasp`` posture if it has one, else mid-range."""
-        if posture is not None:
+        if isinstance(posture, str):
             return posture
+        if posture is not None:
+            return np.asarray(posture, dtype=float)
         postures = getattr(self.hand, "postures", {}) or {}
         if "pre_grasp" in postures:
             return np.asarray(postures["pre_grasp"], dtype=float)

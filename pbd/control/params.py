@@ -44,7 +44,8 @@ class ControllerParams(Params):
         ``ρ`` in (0, 1]: share of each joint's torque limit the contact forces may use (the rest
         is head-room for the posture term).
     kp, kd : float or (n_joints,) array
-        Initial posture gains [N m/rad], [N m s/rad] (>= 0).
+        Initial posture gains [N m/rad], [N m s/rad] (>= 0). Per-joint values (an array, list or
+        tuple) are stored as a tuple of floats, as is ``posture`` and ``joint_damping``.
     posture : str, (n_joints,) array or None
         Desired posture: a name of the robot's postures, joint angles [rad] (``hand.joint_names``
         order), or None for ``"pre_grasp"`` if the hand has it, else the middle of the joint range.
@@ -84,11 +85,11 @@ class ControllerParams(Params):
     fast_path: bool = True
     regularization: float = 1e-6
     torque_fraction: float = 0.9
-    kp: float | np.ndarray = 0.3
-    kd: float | np.ndarray = 0.01
-    posture: str | np.ndarray | None = None
+    kp: float | tuple[float, ...] | np.ndarray = 0.3
+    kd: float | tuple[float, ...] | np.ndarray = 0.01
+    posture: str | tuple[float, ...] | np.ndarray | None = None
     force_gain: float = 0.0
-    joint_damping: float | np.ndarray = 0.0
+    joint_damping: float | tuple[float, ...] | np.ndarray = 0.0
     ramp_time: float = 0.1
     singular_damping: float = 1e-5
     wrench_weight: float = 0.0
@@ -105,6 +106,11 @@ class ControllerParams(Params):
             raise
         except ConfigError as exc:
             raise ControlInputError(str(exc)) from None
+        # per-joint values are kept as tuples of floats: the parameters stay comparable, hashable and JSON-able
+        for name in ("kp", "kd", "joint_damping", "posture"):
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray | list | tuple):
+                object.__setattr__(self, name, tuple(float(v) for v in np.asarray(value, dtype=float)))
 
     def _validate(self) -> None:
         check_number(self, "mu", low=0.0, low_open=True)
@@ -120,7 +126,8 @@ class ControllerParams(Params):
         check_number(self, "torque_fraction", low=0.0, low_open=True, high=1.0)
         for name in ("kp", "kd", "joint_damping"):
             _check_gain(self, name)
-        if not (self.posture is None or isinstance(self.posture, str) or _numeric(self.posture)):
+        posture = self.posture
+        if not (posture is None or isinstance(posture, str) or (_numeric(posture) and np.ndim(posture) == 1)):
             raise ConfigError(
                 f"ControllerParams.posture must be a posture name, joint angles or None, got {shorten(self.posture)}"
             )

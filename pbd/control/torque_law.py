@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg.lapack import dposv as _dposv
 
 from pbd.control.input_error import ControlInputError
@@ -26,7 +27,7 @@ from pbd.control.input_error import ControlInputError
 __all__ = ["TorqueLaw", "per_joint"]
 
 
-def per_joint(value: float | np.ndarray, n: int, name: str) -> np.ndarray:
+def per_joint(value: ArrayLike, n: int, name: str) -> np.ndarray:
     """``value`` (scalar or ``(n,)``) as an ``(n,)`` array, finite and >= 0 (else :class:`ControlInputError`)."""
     try:
         arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
@@ -63,10 +64,10 @@ class TorqueLaw:
         lower: np.ndarray,
         upper: np.ndarray,
         *,
-        kp: float | np.ndarray,
-        kd: float | np.ndarray,
+        kp: ArrayLike,
+        kd: ArrayLike,
         force_gain: float,
-        joint_damping: float | np.ndarray,
+        joint_damping: ArrayLike,
         singular_damping: float,
     ) -> None:
         n = int(np.shape(torque_limit)[0])
@@ -89,7 +90,7 @@ class TorqueLaw:
         clipped = np.maximum(q_des, self._lower_q)  # = np.clip(q, lower, upper), without np.clip's overhead
         self.q_des = np.minimum(clipped, self._upper_q, out=clipped)
 
-    def set_gains(self, kp: float | np.ndarray | None, kd: float | np.ndarray | None) -> None:
+    def set_gains(self, kp: ArrayLike | None, kd: ArrayLike | None) -> None:
         """New posture gains (None: keep)."""
         if kp is not None:
             self.kp = per_joint(kp, self.n_joints, "kp")
