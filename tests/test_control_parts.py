@@ -15,6 +15,7 @@ from pbd.control.integral_feedback import IntegralForceFeedback
 from pbd.control.soft_wrench import SoftWrenchTerm
 from pbd.control.step_record import ControllerStep
 from pbd.control.torque_law import TorqueLaw
+from pbd.errors import PbdError
 from pbd.robot import load_hand
 
 
@@ -197,3 +198,35 @@ def test_steps_allocate_nothing_that_stays(hand, case, params):
     assert ctrl.n_fallbacks == 0
     # a leak of one array per step would keep >= 1500 * 100 B; a few live temporaries (the solver's) are fine
     assert growth < 16384, f"{case}: {growth} bytes kept after 1500 steps"
+
+
+def test_bad_inputs_are_one_line_control_input_errors(hand):
+    from pbd.control import ControlInputError
+
+    q = hand.posture("pre_grasp")
+    n = np.tile([1.0, 0.0, 0.0], (4, 1))
+    ctrl = GraspForceController(hand, force_gain=0.5, wrench_weight=1.0)
+    cases = [
+        (lambda: ctrl.set_targets("lots", None, n), "forces must be a numeric array"),
+        (lambda: ctrl.set_targets(n, np.zeros(5), n), r"points must be a \(4, 3\) array \[m\]"),
+        (lambda: ctrl.set_targets(n, None, n, ramp_time=-1.0), "ramp_time must be a number of seconds >= 0"),
+        (lambda: ctrl.set_targets(n, None, n, ramp_time="slow"), "ramp_time"),
+        (
+            lambda: ctrl.set_targets(n, None, n, wrench=np.zeros(6), origin=np.zeros(2)),
+            r"origin must be a \(3,\) array",
+        ),
+        (lambda: ctrl.set_targets(n, None, n, wrench="up"), "wrench must be a numeric array"),
+        (lambda: ctrl.set_posture([0.0, 1.0]), r"posture must be a finite \(16,\) vector"),
+        (lambda: ctrl.set_posture("closed_fist"), "no posture 'closed_fist'"),
+        (lambda: ctrl.set_posture(q, kp=np.ones(2)), "kp must be finite and >= 0"),
+        (lambda: grasp_matrix(np.zeros((2, 3)), out=np.zeros((6, 5))), r"out must be a C-contiguous \(6, 6\) array"),
+    ]
+    for call, message in cases:
+        with pytest.raises(PbdError, match=message) as info:
+            call()
+        assert "\n" not in str(info.value)
+    ctrl.set_targets(0.3 * n, None, n, np.ones(4, bool), ramp_time=0.0)
+    with pytest.raises(ControlInputError, match=r"contact_points must be a \(4, 3\) array \[m\], got shape \(5,\)"):
+        ctrl.step(q, np.zeros(hand.n_joints), 0.0, contact_points=np.zeros(5))
+    with pytest.raises(ControlInputError, match=r"measured_forces must be a \(4, 3\) array \[N\]"):
+        ctrl.step(q, np.zeros(hand.n_joints), 0.0, measured_forces=np.zeros(7))

@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from pbd.control.input_error import shaped_array
+
 if TYPE_CHECKING:
     from pbd.robot.hand_model import HandModel
 
@@ -131,7 +133,7 @@ class ContactKinematics:
         if contact_points is not None:
             cp = np.asarray(contact_points, dtype=float)
             if cp.shape != (m, 3):
-                cp = cp.reshape(m, 3)
+                cp = shaped_array(cp, (m, 3), "contact_points", "[m]")
             ok = np.isfinite(cp).all(axis=1)
             if ok.all():  # every point measured: no frame placement at all
                 np.copyto(points, cp)

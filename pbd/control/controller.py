@@ -59,7 +59,7 @@ from pbd.control.contact_kinematics import ContactKinematics
 from pbd.control.fallback import project_into_cone, scale_into_limits
 from pbd.control.force_qp import ContactForceQP
 from pbd.control.friction import FrictionPyramid
-from pbd.control.input_error import ControlInputError, float_array
+from pbd.control.input_error import ControlInputError, float_array, shaped_array
 from pbd.control.integral_feedback import IntegralForceFeedback
 from pbd.control.params import ControllerParams
 from pbd.control.ramp import ForceRamp
@@ -101,6 +101,17 @@ def _checked_forces(forces: np.ndarray, active: np.ndarray | None, m: int) -> tu
         raise ControlInputError(f"force target of active contact {bad} is not finite")
     f[~act] = 0.0  # rows of inactive contacts are ignored (may be NaN)
     return f, act
+
+
+def _ramp_duration(ramp_time: float) -> float:
+    """``ramp_time`` [s] as a float >= 0 (:class:`ControlInputError` otherwise)."""
+    try:
+        duration = float(ramp_time)
+    except (TypeError, ValueError):
+        duration = math.nan
+    if not duration >= 0:  # NaN too
+        raise ControlInputError(f"ramp_time must be a number of seconds >= 0, got {ramp_time!r}")
+    return duration
 
 
 class GraspForceController:
@@ -373,11 +384,8 @@ class GraspForceController:
         if normals is not None:
             self._set_normals(normals, act)
         if points is not None:
-            pts = float_array(points, "points")
-            if pts.size != 3 * m:
-                raise ControlInputError(f"points must be a ({m}, 3) array [m], got shape {pts.shape}")
-            self._points = pts.reshape(m, 3)
-        duration = self.ramp_time if ramp_time is None else ramp_time
+            self._points = shaped_array(points, (m, 3), "points", "[m]").copy()
+        duration = self.ramp_time if ramp_time is None else _ramp_duration(ramp_time)
         # a wrench switched on ramps from the one the current targets apply at the last contact points
         points_now = self.last.contact_points if self.last is not None else self._points
         self._wrench.set(wrench, origin, duration, self._ramp.current, points_now)

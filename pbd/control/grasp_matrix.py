@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pbd.control.input_error import ControlInputError
+from pbd.control.input_error import ControlInputError, shaped_array
 
 __all__ = ["grasp_matrix", "skew"]
 
@@ -71,7 +71,7 @@ def grasp_matrix(
     """
     p = np.asarray(positions, dtype=float).reshape(-1, 3)
     if origin is not None:
-        p = p - np.asarray(origin, dtype=float).reshape(3)
+        p = p - shaped_array(origin, (3,), "origin", "[m]")
     m = p.shape[0]
     if out is None:
         g = np.empty((6, m, 3))

@@ -6,7 +6,7 @@ import numpy as np
 
 from pbd.errors import ConfigError, shorten
 
-__all__ = ["ControlInputError", "float_array"]
+__all__ = ["ControlInputError", "float_array", "shaped_array"]
 
 
 class ControlInputError(ConfigError, ValueError):
@@ -23,3 +23,16 @@ def float_array(value: object, name: str) -> np.ndarray:
         return np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise ControlInputError(f"{name} must be a numeric array, got {shorten(value)}") from None
+
+
+def shaped_array(value: object, shape: tuple[int, ...], name: str, unit: str = "") -> np.ndarray:
+    """``value`` as a float array of ``shape`` (reshaped if it has as many entries), else :class:`ControlInputError`."""
+    arr = np.asarray(value, dtype=float) if isinstance(value, np.ndarray) else float_array(value, name)
+    if arr.shape != shape:
+        if arr.size != int(np.prod(shape)):
+            dims = ", ".join(str(d) for d in shape) + ("," if len(shape) == 1 else "")
+            raise ControlInputError(
+                f"{name} must be a ({dims}) array{' ' + unit if unit else ''}, got shape {arr.shape}"
+            )
+        arr = arr.reshape(shape)
+    return arr

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from pbd.control.input_error import shaped_array
 from pbd.control.step_record import ControllerStep
 
 __all__ = ["IntegralForceFeedback"]
@@ -108,7 +109,7 @@ class IntegralForceFeedback:
         z, commanded = self.z, previous.forces
         measured = measured_forces
         if type(measured) is not np.ndarray or measured.shape != commanded.shape:
-            measured = np.asarray(measured, dtype=float).reshape(commanded.shape)
+            measured = shaped_array(measured, commanded.shape, "measured_forces", "[N]")
         err = np.subtract(commanded, measured, out=self._err)
         # common case first: every contact under force control now and before, all measured (a finite
         # sum ⇒ every entry finite); else the exact per-contact test

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from pbd.control.grasp_matrix import grasp_matrix
-from pbd.control.input_error import ControlInputError
+from pbd.control.input_error import ControlInputError, float_array, shaped_array
 from pbd.control.ramp import ForceRamp
 
 __all__ = ["SoftWrenchTerm"]
@@ -78,12 +78,12 @@ class SoftWrenchTerm:
         if wrench is None:
             self.on = False
             return
-        w = np.asarray(wrench, dtype=float).reshape(-1)
+        w = float_array(wrench, "wrench").reshape(-1)
         if w.shape != (6,) or not np.all(np.isfinite(w)):
             raise ControlInputError(
                 f"wrench must be a finite (6,) vector (force [N], torque [N·m]), got shape {w.shape}"
             )
-        o = np.zeros(3) if origin is None else np.asarray(origin, dtype=float).reshape(3)
+        o = np.zeros(3) if origin is None else shaped_array(origin, (3,), "origin", "[m]")
         if not self.on:
             start = grasp_matrix(points_now, o) @ forces_now.reshape(-1) if np.all(np.isfinite(points_now)) else w
             self._ramp = ForceRamp(2)

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.linalg.lapack import dposv as _dposv
 
-from pbd.control.input_error import ControlInputError
+from pbd.control.input_error import ControlInputError, shaped_array
 
 __all__ = ["TorqueLaw", "per_joint"]
 
@@ -152,7 +152,7 @@ class TorqueLaw:
     def _force_feedback(self, fvec: np.ndarray, measured_forces: np.ndarray, active: np.ndarray) -> np.ndarray:
         """``K_f (f − f_meas)`` ``(3M,)`` [N] on the measured contacts under force control (else 0)."""
         m = self.n_contacts
-        err = fvec.reshape(m, 3) - np.asarray(measured_forces, dtype=float).reshape(m, 3)
+        err = fvec.reshape(m, 3) - shaped_array(measured_forces, (m, 3), "measured_forces", "[N]")
         err[~(np.isfinite(err).all(axis=1) & active)] = 0.0
         return self.force_gain * err.reshape(-1)
 
