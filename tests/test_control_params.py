@@ -125,3 +125,21 @@ def test_array_posture_and_gains_reach_the_controller(hand):
     np.testing.assert_array_equal(ctrl.posture, np.clip(q, hand.lower, hand.upper))
     np.testing.assert_array_equal(ctrl.kp, np.linspace(0.1, 0.4, hand.n_joints))
     assert isinstance(ctrl.params.posture, tuple)
+
+
+def test_targets_like_object_sets_the_initial_targets(hand):
+    from types import SimpleNamespace
+
+    q = hand.posture("pre_grasp")
+    tips = hand.fingertip_positions(q)
+    n = tips.mean(axis=0) + np.array([0.02, 0.0, 0.0]) - tips
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    active = np.array([True, True, False, True])
+    targets = SimpleNamespace(forces=0.3 * n, normals=n, points=tips, active=active)
+    ctrl = GraspForceController(hand, targets, ramp_time=0.0, kp=0.0, kd=0.0)
+    np.testing.assert_array_equal(ctrl.active, active)
+    np.testing.assert_array_equal(ctrl.target_points, tips)
+    np.testing.assert_allclose(ctrl.normals, n, atol=1e-15)
+    ctrl.step(q, np.zeros(hand.n_joints), 0.0)
+    np.testing.assert_allclose(ctrl.last.forces[active], 0.3 * n[active] / (1 + 1e-6), rtol=1e-9)
+    np.testing.assert_array_equal(ctrl.last.forces[2], 0.0)
