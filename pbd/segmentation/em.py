@@ -39,25 +39,27 @@ from scipy.special import logsumexp
 from sklearn.base import BaseEstimator, ClusterMixin
 from sklearn.mixture import GaussianMixture
 
-from pbd import _fields
 from pbd._io import atomic_write_json, read_json
-from pbd.errors import ModelFormatError, SegmentationError, shorten
+from pbd.errors import SegmentationError, unknown_choice
 from pbd.features._threads import single_blas_thread
 from pbd.features.cfi import log_cfi
 from pbd.features.temporal import log_magnitude_rate
 from pbd.primitives import PrimitiveSequence
+from pbd.segmentation.changepoints import changepoint_k, held_segments
+from pbd.segmentation.em_file import EM_SCHEMA, em_from_dict, em_to_dict
 from pbd.segmentation.hmm import self_transition, sticky_transmat, viterbi
 from pbd.segmentation.model_selection import select_n_primitives
+from pbd.segmentation.validation import check_features, check_fitted, check_n_features
 
 __all__ = ["EM_SCHEMA", "EMSegmenter", "log_features"]
 
-EM_SCHEMA = "pbd.em-segmenter/1"
 _FEATURES = ("cfi", "raw")
 _SMOOTHING = ("hmm", "none")
 _SCALING = ("sqrt", "log", "none")
 _TEMPORAL = ("none", "rate")
 _K_SELECTION = ("changepoint", "criterion")
 _DEFAULT_RATE = 33.0
+_FITTED = ("means_", "covariances_", "weights_", "scaler_center_", "scaler_scale_", "rate_")
 
 
 def log_features(log: Any, kind: str, *, radius: float | None = None) -> NDArray[np.float64]:
@@ -66,7 +68,7 @@ def log_features(log: Any, kind: str, *, radius: float | None = None) -> NDArray
         return log_cfi(log, radius=radius)
     if kind == "raw":
         return np.asarray(log.layout.to_newtons(log.readings), dtype=np.float64)
-    raise SegmentationError(f"unknown features {kind!r}; valid: {list(_FEATURES)}")
+    raise SegmentationError(unknown_choice("features", kind, _FEATURES))
 
 
 def contact_magnitude(X: NDArray[np.float64], kind: str) -> NDArray[np.float64]:
@@ -200,23 +202,13 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
             ("k_selection", self.k_selection, _K_SELECTION),
         ):
             if val not in valid:
-                raise SegmentationError(f"{name} must be one of {list(valid)}, got {val!r}")
+                raise SegmentationError(unknown_choice(name, val, valid, where="EMSegmenter"))
         if not (self.mean_dwell > 0):
             raise SegmentationError(f"mean_dwell must be > 0 s, got {self.mean_dwell!r}")
         if not (isinstance(self.temporal_window, int | float) and self.temporal_window > 0):
             raise SegmentationError(f"temporal_window must be > 0 s, got {self.temporal_window!r}")
         if not (isinstance(self.k_max, int) and self.k_max >= 1):
             raise SegmentationError(f"k_max must be a positive integer, got {self.k_max!r}")
-
-    @staticmethod
-    def _check_X(X: ArrayLike, where: str = "features") -> NDArray[np.float64]:
-        A = np.asarray(X, dtype=np.float64)
-        if A.ndim != 2 or A.shape[0] == 0 or A.shape[1] == 0:
-            raise SegmentationError(f"{where} must be a non-empty (T, d) array, got shape {A.shape}")
-        bad = np.argwhere(~np.isfinite(A))
-        if bad.size:
-            raise SegmentationError(f"{where}: frame {bad[0][0]}, feature {bad[0][1]} is {A[tuple(bad[0])]}")
-        return A
 
     def _compress(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.scaling == "sqrt":
@@ -281,78 +273,100 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         return lab, float(np.sum(ll[np.arange(Z.shape[0]), lab]))
 
     def fit(self, X: ArrayLike, y: Any = None, *, rate: float | None = None) -> EMSegmenter:
-        """Fit on features X (T, d) in [N] (CFI or raw), frames in time order at ``rate`` [Hz]."""
+        """Fit on features X (T, d) in [N] (CFI or raw), frames in time order at ``rate`` [Hz].
+
+        Parameters
+        ----------
+        X : array-like (T, d)
+            Per-frame features [N], in time order.
+        y : ignored
+            Present for the scikit-learn API.
+        rate : float, optional
+            Frame rate [Hz] (default 33 Hz, the prism's).
+
+        Returns
+        -------
+        EMSegmenter
+            ``self``, fitted (``labels_`` are the decoded ids of X).
+        """
         with single_blas_thread():
             return self._fit(X, rate)
 
     def _fit(self, X: ArrayLike, rate: float | None) -> EMSegmenter:
         self._check_params()
-        X = self._check_X(X)
-        T, d = X.shape
+        A = check_features(X)
         rate = _DEFAULT_RATE if rate is None else float(rate)
         if not (np.isfinite(rate) and rate > 0):
             raise SegmentationError(f"rate must be a positive frame rate [Hz], got {rate!r}")
-        dm = d + self._n_temporal(d)
+        Z = self._standardise(A, rate)
+        stride = max(1, int(np.ceil(A.shape[0] / self.max_fit_frames)))
+        gmm, lab, self.scores_ = self._choose_and_fit(Z, Z[::stride], rate)
+        self._store_fit(gmm, lab, A, rate)
+        return self
+
+    def _standardise(self, X: NDArray[np.float64], rate: float) -> NDArray[np.float64]:
+        """Fit the scaler on the model features of X (T, d) and return them standardised (T, d_m)."""
+        dm = X.shape[1] + self._n_temporal(X.shape[1])
         self.covariance_type_ = (
             ("full" if dm <= 13 else "diag") if self.covariance_type == "auto" else self.covariance_type
         )
         C = self._model_features(X, rate)
-        dm = C.shape[1]
         self.scaler_center_ = C.mean(axis=0)
         sd = C.std(axis=0)
         self.scaler_scale_ = np.where(sd > 1e-12, sd, 1.0)
-        Z = (C - self.scaler_center_) / self.scaler_scale_
-        stride = max(1, int(np.ceil(T / self.max_fit_frames)))
-        Zfit = Z[::stride]
-        segments: list[Any] = []  # the change-point segmentation of Z, computed once when needed
+        return (C - self.scaler_center_) / self.scaler_scale_
 
-        def held() -> Any:
-            if not segments:
-                from pbd.segmentation.changepoints import held_segments
+    def _fit_one(
+        self, Z: NDArray[np.float64], Zfit: NDArray[np.float64], k: int, rate: float
+    ) -> tuple[GaussianMixture, NDArray[np.int64], float]:
+        """EM with k components on Zfit, then the decoded ids (T,) of Z and the path log-probability."""
+        if Zfit.shape[0] < k:
+            raise SegmentationError(
+                f"{Z.shape[0]} frames cannot be split into {k} primitives; give k <= {Zfit.shape[0]} or 'auto'"
+            )
+        gmm = self._fit_gmm(Zfit, k)
+        lab, logprob = self._decode(Z, gmm.weights_, gmm.means_, gmm.covariances_, rate)
+        return gmm, lab, logprob
 
-                segments.append(held_segments(Z, rate))
-            return segments[0]
+    def _choose_and_fit(
+        self, Z: NDArray[np.float64], Zfit: NDArray[np.float64], rate: float
+    ) -> tuple[GaussianMixture, NDArray[np.int64], list[dict[str, Any]]]:
+        """The mixture for K = ``n_primitives`` (or the K chosen by ``k_selection``), ids (T,), scores."""
+        if self.n_primitives != "auto":
+            gmm, lab, _ = self._fit_one(Z, Zfit, int(self.n_primitives), rate)
+            return gmm, lab, []
+        k_max = min(self.k_max, Zfit.shape[0])
+        if self.k_selection == "changepoint":
+            best, info = changepoint_k(Z, rate, k_max=k_max, segments=held_segments(Z, rate))
+            gmm, lab, _ = self._fit_one(Z, Zfit, best, rate)
+            return gmm, lab, [{"k": int(best), "k_selection": "changepoint", **info}]
 
         def fit_and_decode(k: int) -> tuple[Any, NDArray[np.int64], float, float, float]:
-            gmm, lab, logprob = fit_one(k)
+            gmm, lab, logprob = self._fit_one(Z, Zfit, k, rate)
             bic = float(gmm.bic(Z))
             resp = gmm.predict_proba(Z)
             ent = -float(np.sum(resp * np.log(np.clip(resp, 1e-300, None))))
             return (gmm, lab), lab, logprob, bic, bic + 2.0 * ent
 
-        def fit_one(k: int) -> tuple[GaussianMixture, NDArray[np.int64], float]:
-            if Zfit.shape[0] < k:
-                raise SegmentationError(
-                    f"{T} frames cannot be split into {k} primitives; give k <= {Zfit.shape[0]} or 'auto'"
-                )
-            gmm = self._fit_gmm(Zfit, k)
-            lab, logprob = self._decode(Z, gmm.weights_, gmm.means_, gmm.covariances_, rate)
-            return gmm, lab, logprob
+        best, scores, models = select_n_primitives(
+            list(range(1, k_max + 1)),
+            fit_and_decode,
+            n_frames=Z.shape[0],
+            n_features=Z.shape[1],
+            covariance_type=self.covariance_type_,
+            switch_penalty=self.switch_penalty,
+            n_eff=Z.shape[0] / max(rate * self.evidence_window, 1.0),
+        )
+        gmm, lab = models[best]
+        return gmm, lab, scores
 
-        if self.n_primitives == "auto" and self.k_selection == "changepoint":
-            from pbd.segmentation.changepoints import changepoint_k
+    def _store_fit(self, gmm: GaussianMixture, lab: NDArray[np.int64], X: NDArray[np.float64], rate: float) -> None:
+        """Set the fitted attributes from the mixture and the ids (T,) of X (T, d).
 
-            best, info = changepoint_k(Z, rate, k_max=min(self.k_max, Zfit.shape[0]), segments=held())
-            gmm, lab, _ = fit_one(best)
-            self.scores_ = [{"k": int(best), "k_selection": "changepoint", **info}]
-        elif self.n_primitives == "auto":
-            k_values = list(range(1, min(self.k_max, Zfit.shape[0]) + 1))
-            best, scores, models = select_n_primitives(
-                k_values,
-                fit_and_decode,
-                n_frames=T,
-                n_features=dm,
-                covariance_type=self.covariance_type_,
-                switch_penalty=self.switch_penalty,
-                n_eff=T / max(rate * self.evidence_window, 1.0),
-            )
-            gmm, lab = models[best]
-            self.scores_ = scores
-        else:
-            gmm, lab, _ = fit_one(int(self.n_primitives))
-            self.scores_ = []
+        Ids are renumbered in order of first appearance (unused components after, by weight); the
+        weakest primitive is the noncontact one if its mean magnitude is below the threshold.
+        """
         weights, means, covs = gmm.weights_, gmm.means_, gmm.covariances_
-        # ids in order of first appearance; unused components after, by weight
         used, first_at = np.unique(lab, return_index=True)
         first = [int(c) for c in used[np.argsort(first_at)]]
         rest = sorted((c for c in range(len(weights)) if c not in first), key=lambda c: -weights[c])
@@ -364,30 +378,26 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         inv[order] = np.arange(order.size)
         self.labels_ = inv[lab]
         self.n_primitives_ = int(order.size)
-        self.n_features_in_ = d
+        self.n_features_in_ = X.shape[1]
         self.rate_ = rate
         self.transmat_ = sticky_transmat(self.n_primitives_, self_transition(rate, self.mean_dwell))
         self.converged_ = bool(gmm.converged_)
-        # contact magnitude and noncontact primitive
-        mag = contact_magnitude(X, self._feature_kind(d))
+        mag = contact_magnitude(X, self._feature_kind(X.shape[1]))
         counts = np.bincount(self.labels_, minlength=order.size)
         sums = np.bincount(self.labels_, weights=mag, minlength=order.size)
         self.contact_magnitude_ = np.where(counts > 0, sums / np.maximum(counts, 1), np.inf)
         low = int(np.argmin(self.contact_magnitude_))
         self.noncontact_id_ = low if self.contact_magnitude_[low] < self.noncontact_threshold else None
-        return self
 
     def fit_predict(self, X: ArrayLike, y: Any = None, *, rate: float | None = None) -> NDArray[np.int64]:
+        """Fit on X (T, d) [N] at ``rate`` [Hz] and return the decoded primitive ids (T,)."""
         return self.fit(X, rate=rate).labels_
 
     def predict(self, X: ArrayLike, *, rate: float | None = None) -> NDArray[np.int64]:
         """Primitive ids (T,) of features X (T, d) [N] with the fitted model."""
         self._check_fitted()
-        X = self._check_X(X)
-        if X.shape[1] != self.n_features_in_:
-            raise SegmentationError(
-                f"features have {X.shape[1]} columns, the model was fitted on {self.n_features_in_}"
-            )
+        X = check_features(X)
+        check_n_features(X, self.n_features_in_, type(self).__name__)
         rate = self.rate_ if rate is None else float(rate)
         with single_blas_thread():
             lab, _ = self._decode(self._transform(X, rate), self.weights_, self.means_, self.covariances_, rate)
@@ -397,13 +407,14 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         """Per-frame mixture posteriors (T, K) (no temporal smoothing)."""
         self._check_fitted()
         rate = self.rate_ if rate is None else float(rate)
-        Z = self._transform(self._check_X(X), rate)
+        X = check_features(X)
+        check_n_features(X, self.n_features_in_, type(self).__name__)
+        Z = self._transform(X, rate)
         ll = _log_gaussian(Z, self.means_, self.covariances_, self.covariance_type_) + np.log(self.weights_)
         return np.exp(ll - logsumexp(ll, axis=1, keepdims=True))
 
     def _check_fitted(self) -> None:
-        if not hasattr(self, "means_"):
-            raise SegmentationError("EMSegmenter is not fitted; call fit(X) or fit_log(log) first")
+        check_fitted(self, _FITTED, "call fit(X) or fit_log(log) first")
 
     # ------------------------------------------------------------------ logs
     def log_features(self, log: Any) -> NDArray[np.float64]:
@@ -479,36 +490,9 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ JSON
     def to_dict(self) -> dict[str, Any]:
+        """The fitted model as a JSON-able dict (schema ``pbd.em-segmenter/1``, :mod:`~pbd.segmentation.em_file`)."""
         self._check_fitted()
-        return {
-            "schema": EM_SCHEMA,
-            "params": self.get_params(),
-            "features": self.features,
-            "n_primitives": self.n_primitives_,
-            "n_features": self.n_features_in_,
-            "rate": self.rate_,
-            "scaler": {
-                "kind": self.scaling,
-                "center": self.scaler_center_.tolist(),
-                "scale": self.scaler_scale_.tolist(),
-            },
-            "gmm": {
-                "covariance_type": self.covariance_type_,
-                "weights": self.weights_.tolist(),
-                "means": self.means_.tolist(),
-                "covariances": self.covariances_.tolist(),
-            },
-            "transmat": self.transmat_.tolist(),
-            "noncontact_id": self.noncontact_id_,
-            "contact_magnitude": [None if not np.isfinite(m) else float(m) for m in self.contact_magnitude_],
-            "layout": {
-                "name": getattr(self, "layout_name_", None),
-                "radius": getattr(self, "radius_", None),
-                "sensor_names": getattr(self, "sensor_names_", None),
-            },
-            "scores": self.scores_,
-            "converged": self.converged_,
-        }
+        return em_to_dict(self)
 
     def save(self, path: str | os.PathLike[str], overwrite: bool = False) -> Path:
         """Write the fitted model as JSON (schema ``pbd.em-segmenter/1``), atomically."""
@@ -516,145 +500,18 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
 
     @classmethod
     def from_dict(cls, d: Any, where: str = "model") -> EMSegmenter:
-        if not isinstance(d, dict) or d.get("schema") != EM_SCHEMA:
-            got = d.get("schema") if isinstance(d, dict) else type(d).__name__
-            raise ModelFormatError(f"{where}: schema {shorten(got)} is not {EM_SCHEMA!r}")
-        unknown_keys = sorted(set(d) - _MODEL_KEYS)
-        if unknown_keys:
-            raise ModelFormatError(
-                f"{where}: unknown key(s) {shorten(unknown_keys)}; valid keys are {sorted(_MODEL_KEYS)}"
-            )
-        _fields.mapping(d.get("params"), where, "params")
-        _fields.mapping(d.get("gmm"), where, "gmm")
-        _fields.mapping(d.get("scaler"), where, "scaler")
-        _fields.integer(d.get("n_primitives"), where, "n_primitives", minimum=1, maximum=1000)
-        _fields.integer(d.get("n_features"), where, "n_features", minimum=1, maximum=10**6)
-        _fields.number(d.get("rate"), where, "rate", positive=True)
-        _fields.integer(d.get("noncontact_id"), where, "noncontact_id", optional=True)
-        lay = _fields.mapping(d.get("layout"), where, "layout", optional=True)
-        _fields.text(lay.get("name"), where, "layout.name", optional=True)
-        _fields.number(lay.get("radius"), where, "layout.radius", optional=True, positive=True)
-        names = lay.get("sensor_names")
-        if names is not None and not (isinstance(names, list) and all(isinstance(n, str) for n in names)):
-            raise ModelFormatError(
-                f"{where}: layout.sensor_names: expected a list of names or null, got {shorten(names)}"
-            )
-        try:
-            params = dict(d["params"])
-            if "features" in d and d["features"] != params.get("features", d["features"]):
-                raise ModelFormatError(
-                    f"{where}: features {shorten(d['features'])} differs from params.features "
-                    f"{shorten(params.get('features'))}"
-                )
-            params.setdefault("temporal", "none")  # models saved before the temporal option had none
-            params.setdefault("k_selection", "criterion")  # ... and before change-point K selection
-            valid = set(cls().get_params())
-            unknown = set(params) - valid
-            if unknown:
-                raise ModelFormatError(f"{where}: unknown params {sorted(unknown)}; valid: {sorted(valid)}")
-            m = cls(**params)
-            m._check_params()
-            g = d["gmm"]
-            m.covariance_type_ = str(g["covariance_type"])
-            if m.covariance_type_ not in ("full", "diag"):
-                raise ModelFormatError(f"{where}: gmm.covariance_type must be 'full' or 'diag'")
-            K = int(d["n_primitives"])
-            dim = int(d["n_features"])
-            m.weights_ = np.asarray(g["weights"], dtype=np.float64)
-            m.means_ = np.asarray(g["means"], dtype=np.float64)
-            m.covariances_ = np.asarray(g["covariances"], dtype=np.float64)
-            m.scaler_center_ = np.asarray(d["scaler"]["center"], dtype=np.float64)
-            m.scaler_scale_ = np.asarray(d["scaler"]["scale"], dtype=np.float64)
-            m.transmat_ = np.asarray(d["transmat"], dtype=np.float64)
-            m.rate_ = float(d["rate"])
-            if not isinstance(d.get("contact_magnitude"), list):
-                raise ModelFormatError(
-                    f"{where}: contact_magnitude: expected a list, got {shorten(d.get('contact_magnitude'))}"
-                )
-            m.n_primitives_, m.n_features_in_ = K, dim
-            m.noncontact_id_ = None if d.get("noncontact_id") is None else int(d["noncontact_id"])
-            m.contact_magnitude_ = np.array([np.inf if v is None else float(v) for v in d["contact_magnitude"]])
-            m.layout_name_ = lay.get("name")
-            m.radius_ = None if lay.get("radius") is None else float(lay["radius"])  # type: ignore[assignment]
-            m.sensor_names_ = lay.get("sensor_names")
-            m.scores_ = list(d.get("scores") or [])
-            m.converged_ = bool(d.get("converged", True))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ModelFormatError(
-                f"{where}: malformed {EM_SCHEMA} model ({type(exc).__name__}: {shorten(str(exc), 160)})"
-            ) from None
-        dm = dim + m._n_temporal(dim)  # model dimensions: the features, then the temporal columns
-        cov_shape = (K, dm, dm) if m.covariance_type_ == "full" else (K, dm)
-        for name, arr, shape in (
-            ("gmm.weights", m.weights_, (K,)),
-            ("gmm.means", m.means_, (K, dm)),
-            ("gmm.covariances", m.covariances_, cov_shape),
-            ("scaler.center", m.scaler_center_, (dm,)),
-            ("scaler.scale", m.scaler_scale_, (dm,)),
-            ("transmat", m.transmat_, (K, K)),
-        ):
-            if arr.shape != shape or not np.all(np.isfinite(arr)):
-                raise ModelFormatError(f"{where}: {name} must be finite with shape {shape}, got {arr.shape}")
-        _check_fitted(m, where)
-        return m
+        """A fitted model from :meth:`to_dict`'s dict; ``where`` (e.g. the file) begins every error message.
+
+        Raises
+        ------
+        ModelFormatError
+            The dict is not a valid ``pbd.em-segmenter/1`` model (the message names the field).
+        """
+        return em_from_dict(cls, d, where)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> EMSegmenter:
+        """Read a model written by :meth:`save` (``pbd segment --save-model``), every field checked."""
         p = Path(path)
         d = read_json(p, f"an EM segmenter model ({EM_SCHEMA}) written by `pbd segment --save-model`")
         return cls.from_dict(d, where=str(p))
-
-
-_MODEL_KEYS = {
-    "schema",
-    "params",
-    "features",
-    "n_primitives",
-    "n_features",
-    "rate",
-    "scaler",
-    "gmm",
-    "transmat",
-    "noncontact_id",
-    "contact_magnitude",
-    "layout",
-    "scores",
-    "converged",
-}
-
-
-def _check_fitted(m: EMSegmenter, where: str) -> None:
-    """The numbers of a loaded model make a valid mixture and chain (the message names the field)."""
-    K = m.n_primitives_
-    w = m.weights_
-    if K < 1 or np.any(w < 0) or abs(float(w.sum()) - 1.0) > 1e-6:
-        raise ModelFormatError(
-            f"{where}: gmm.weights must be {K} non-negative numbers summing to 1, got {shorten(w.tolist())}"
-        )
-    if np.any(m.scaler_scale_ <= 0):
-        raise ModelFormatError(f"{where}: scaler.scale must be positive, got {shorten(m.scaler_scale_.tolist())}")
-    A = m.transmat_
-    if np.any(A < 0) or np.any(np.abs(A.sum(axis=1) - 1.0) > 1e-6):
-        raise ModelFormatError(
-            f"{where}: transmat must be a {K} x {K} stochastic matrix (rows of non-negative numbers summing to 1)"
-        )
-    if not np.isfinite(m.rate_) or m.rate_ <= 0:
-        raise ModelFormatError(f"{where}: rate must be a positive number of Hz, got {m.rate_}")
-    if m.noncontact_id_ is not None and not 0 <= m.noncontact_id_ < K:
-        raise ModelFormatError(f"{where}: noncontact_id {m.noncontact_id_} is not a primitive id (0..{K - 1})")
-    for k in range(K):
-        cov = m.covariances_[k]
-        if m.covariance_type_ == "diag":
-            ok = bool(np.all(cov > 0))
-        else:
-            ok = bool(np.allclose(cov, cov.T, rtol=1e-6, atol=1e-12))
-            if ok:
-                try:
-                    np.linalg.cholesky(cov)
-                except np.linalg.LinAlgError:
-                    ok = False
-        if not ok:
-            raise ModelFormatError(
-                f"{where}: gmm.covariances[{k}] is not a symmetric positive-definite "
-                f"{'diagonal' if m.covariance_type_ == 'diag' else 'matrix'}; a Gaussian needs one"
-            )
