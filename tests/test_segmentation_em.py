@@ -86,7 +86,7 @@ def test_auto_picks_the_number_of_blocks_and_reports_scores() -> None:
 def test_save_load_roundtrip_predicts_the_same(tmp_path) -> None:
     rng = np.random.default_rng(4)
     X, _ = blocks(rng, [(60, LOW), (60, MID), (60, HIGH)])
-    m = EMSegmenter(n_primitives=3).fit(X)
+    m = EMSegmenter(n_primitives=3, covariance_type="full").fit(X)  # K >= 3 defaults to diagonal since issue 14
     path = m.save(tmp_path / "m.json")
     d = json.loads(path.read_text())
     assert d["schema"] == "pbd.em-segmenter/1"
@@ -165,7 +165,7 @@ def test_temporal_rate_column_roundtrip_and_a_log_at_another_rate(tmp_path) -> N
     from pbd.synth import TASKS
 
     log = TASKS["screw"](seed=3, duration_scale=0.5)
-    m = EMSegmenter(n_primitives=3, temporal="rate").fit_log(log)
+    m = EMSegmenter(n_primitives=3, temporal="rate", covariance_type="full").fit_log(log)  # full: as measured
     d = json.loads(m.save(tmp_path / "m.json").read_text())
     assert d["params"]["temporal"] == "rate" and d["params"]["temporal_window"] == 0.2
     assert np.asarray(d["gmm"]["means"]).shape == (3, 7) and d["n_features"] == 6

@@ -75,7 +75,8 @@ def test_screw_k3_temporal_rate_takes_the_transitions_where_the_cfi_alone_does_n
         log = TASKS["screw"](seed=seed)
         transition = np.isin(log.labels, TRANSITIONS)
         for kw, accs in (({}, plain), ({"temporal": "rate"}, temporal)):
-            m = EMSegmenter(n_primitives=3, **kw).fit_log(log)
+            # full covariances, the K = 3 default before issue 14 (diagonal now: the test below)
+            m = EMSegmenter(n_primitives=3, covariance_type="full", **kw).fit_log(log)
             res = score(m, log, label_map=M3)
             accs.append(res["accuracy"])
             if kw:
@@ -83,6 +84,20 @@ def test_screw_k3_temporal_rate_takes_the_transitions_where_the_cfi_alone_does_n
                 assert np.mean(m.labels_[transition] == third) >= 0.9
     assert max(plain) < 0.85
     assert min(temporal) >= 0.9 and np.mean(temporal) >= np.mean(plain) + 0.15
+
+
+def test_screw_k3_diagonal_default_takes_the_transitions_where_full_covariances_do_not() -> None:
+    """Issue 14: K >= 3 fits diagonal covariances by default (chosen on the ``tune`` settings family).
+    On the subjects where the full-covariance third primitive takes weaker rotations it becomes the
+    ramps (measured 0.94-0.95, from 0.69-0.81); subject 46 stays at 0.69 with either (docs)."""
+    full, diag = [], []
+    for seed in (45, 46, 48, 50, 52):
+        log = TASKS["screw"](seed=seed)
+        for cov, accs in (("full", full), ("auto", diag)):
+            accs.append(
+                score(EMSegmenter(n_primitives=3, covariance_type=cov).fit_log(log), log, label_map=M3)["accuracy"]
+            )
+    assert sorted(diag)[1] >= 0.93 and np.mean(diag) >= np.mean(full) + 0.12
 
 
 def test_screw_raw_60dim_features_score_below_cfi() -> None:

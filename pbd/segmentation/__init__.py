@@ -1,5 +1,7 @@
-"""Segmentation of a demo log into primitives: EM/GMM on the CFI (Matsuo 2009) with sticky-HMM
-decoding and automatic K, Faria's Bayesian tactile classifier, metrics against ground truth.
+"""Segmentation of a demo log into primitives.
+
+EM/GMM on the CFI (Matsuo 2009) with sticky-HMM decoding and automatic K, Faria's Bayesian
+tactile classifier, metrics against ground truth.
 """
 
 from pbd.segmentation.api import METHODS, MODEL_SCHEMAS, load_model, segment

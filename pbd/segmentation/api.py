@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from pbd._io import read_json
-from pbd.errors import LayoutError, ModelFormatError, SegmentationError, shorten
+from pbd.errors import LayoutError, ModelFormatError, SegmentationError, shorten, unknown_choice
 from pbd.primitives import PrimitiveSequence
 from pbd.segmentation.em import EM_SCHEMA, EMSegmenter
 
@@ -102,9 +102,9 @@ def segment(
     (PrimitiveSequence, model)
     """
     if method not in METHODS:
-        raise SegmentationError(f"unknown method {method!r}; valid: {list(METHODS)}")
+        raise SegmentationError(unknown_choice("method", method, METHODS))
     if smoothing is not None and smoothing not in SMOOTHINGS:
-        raise SegmentationError(f"unknown smoothing {smoothing!r}; valid: {list(SMOOTHINGS)}")
+        raise SegmentationError(unknown_choice("smoothing", smoothing, SMOOTHINGS))
     if random_state is not None and not (
         isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool) and 0 <= random_state < 2**32
     ):
@@ -140,7 +140,7 @@ def _segment(
     log: Any,
     method: str,
     k: int | str,
-    smoothing: str,
+    smoothing: str | None,
     model: Any,
     random_state: int | None,
     source: str | None,

@@ -64,9 +64,10 @@ class HeldSegments:
 
 
 def held_segments(Z: NDArray[np.float64], rate: float, *, block: float = 0.1, penalty: float = 1.0) -> HeldSegments:
-    """Change points of Z (T, d) at ``rate`` [Hz]: ruptures ``Pelt`` (cost "l2", penalty
-    ``penalty · log n``) on means of blocks of ``block`` seconds (longer if the log would give more
-    than :data:`MAX_BLOCKS` blocks).
+    """Change points of Z (T, d) at ``rate`` [Hz], and the segments' mean features.
+
+    ruptures ``Pelt`` (cost "l2", penalty ``penalty · log n``) on means of blocks of ``block``
+    seconds (longer if the log would give more than :data:`MAX_BLOCKS` blocks).
     """
     import ruptures as rpt
 

@@ -129,41 +129,13 @@ def parse_merge(items: list[str]) -> dict[str, str]:
 
 
 def run_segment(args: argparse.Namespace) -> int:
-    from pbd._io import check_output_path
+    """``pbd segment``: fit or apply a segmentation model, write the primitive sequence (and model, figure)."""
     from pbd.logs import load
     from pbd.segmentation.api import segment
 
-    inputs = [args.log] + ([args.model] if args.model else [])
-    check_output_path(args.output, overwrite=args.force, inputs=inputs)
-    if args.save_model:
-        check_output_path(args.save_model, overwrite=args.force, inputs=inputs)
-    if args.plot:
-        from pbd.segmentation.plot import check_plot_path
-
-        check_output_path(args.plot, overwrite=args.force, inputs=inputs)
-        check_plot_path(args.plot)
-    outputs = [args.output] + [o for o in (args.save_model, args.plot) if o]
-    if len({os.path.realpath(o) for o in outputs}) < len(outputs):
-        raise ConfigError(f"-o, --save-model and --plot must be different files, got {', '.join(outputs)}")
-    method = args.method
-    if args.features is not None:
-        if method == "tactile":
-            raise ConfigError("--features applies to the EM methods (cfi, raw), not to --method tactile")
-        method = args.features
-    if method == "tactile" and not args.model:
-        raise ConfigError("--method tactile needs --model M.json (train one with `pbd train-tactile`)")
-    em_params: dict[str, Any] = {}
-    if args.temporal != "none" or args.temporal_window != 0.2:
-        if method == "tactile" or args.model:
-            raise ConfigError("--temporal applies to a new EM fit (--method cfi|raw without --model)")
-        em_params = {"temporal": args.temporal, "temporal_window": args.temporal_window}
-    if args.noncontact_threshold is not None:
-        thr = args.noncontact_threshold
-        if not (math.isfinite(thr) and thr > 0):
-            raise ConfigError(f"--noncontact-threshold must be a positive force [N], got {thr}")
-        if method == "tactile" or args.model:
-            raise ConfigError("--noncontact-threshold applies to a new EM fit (--method cfi|raw without --model)")
-        em_params["noncontact_threshold"] = thr
+    _check_outputs(args)
+    method = _method(args)
+    em_params = _em_params(args, method)
     t0 = time.perf_counter()
     log = load(args.log)
     seq, model = segment(
@@ -178,6 +150,69 @@ def run_segment(args: argparse.Namespace) -> int:
     )
     elapsed = time.perf_counter() - t0
     seq.save(args.output, overwrite=args.force)
+    _print_k_selection(model)
+    _print_summary(args, log, seq, elapsed)
+    print(f"wrote {args.output}")
+    if args.save_model:
+        model.save(args.save_model, overwrite=args.force)
+        print(f"wrote {args.save_model}")
+    if args.plot:
+        from pbd.segmentation.plot import plot_segmentation
+
+        plot_segmentation(seq, log, args.plot, overwrite=args.force)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """-o, --save-model and --plot: writable (or --force), not an input, all different files."""
+    from pbd._io import check_output_path
+
+    inputs = [args.log] + ([args.model] if args.model else [])
+    check_output_path(args.output, overwrite=args.force, inputs=inputs)
+    if args.save_model:
+        check_output_path(args.save_model, overwrite=args.force, inputs=inputs)
+    if args.plot:
+        from pbd.segmentation.plot import check_plot_path
+
+        check_output_path(args.plot, overwrite=args.force, inputs=inputs)
+        check_plot_path(args.plot)
+    outputs = [args.output] + [o for o in (args.save_model, args.plot) if o]
+    if len({os.path.realpath(o) for o in outputs}) < len(outputs):
+        raise ConfigError(f"-o, --save-model and --plot must be different files, got {', '.join(outputs)}")
+
+
+def _method(args: argparse.Namespace) -> str:
+    """The segmentation method of --method and --features (tactile needs --model)."""
+    method = str(args.method)
+    if args.features is not None:
+        if method == "tactile":
+            raise ConfigError("--features applies to the EM methods (cfi, raw), not to --method tactile")
+        method = str(args.features)
+    if method == "tactile" and not args.model:
+        raise ConfigError("--method tactile needs --model M.json (train one with `pbd train-tactile`)")
+    return method
+
+
+def _em_params(args: argparse.Namespace, method: str) -> dict[str, Any]:
+    """EMSegmenter keywords of the options that apply to a new EM fit only (refused otherwise)."""
+    em_params: dict[str, Any] = {}
+    if args.temporal != "none" or args.temporal_window != 0.2:
+        if method == "tactile" or args.model:
+            raise ConfigError("--temporal applies to a new EM fit (--method cfi|raw without --model)")
+        em_params = {"temporal": args.temporal, "temporal_window": args.temporal_window}
+    if args.noncontact_threshold is not None:
+        thr = args.noncontact_threshold
+        if not (math.isfinite(thr) and thr > 0):
+            raise ConfigError(f"--noncontact-threshold must be a positive force [N], got {thr}")
+        if method == "tactile" or args.model:
+            raise ConfigError("--noncontact-threshold applies to a new EM fit (--method cfi|raw without --model)")
+        em_params["noncontact_threshold"] = thr
+    return em_params
+
+
+def _print_k_selection(model: Any) -> None:
+    """The account of K = "auto": change points and separations, or the criterion per K."""
     scores = getattr(model, "scores_", None)
     if scores and scores[0].get("k_selection") == "changepoint":
         s = scores[0]
@@ -195,6 +230,10 @@ def run_segment(args: argparse.Namespace) -> int:
             print(
                 f"  {s['k']:>2} {s['criterion']:>11.1f} {s['bic']:>11.1f} {s['icl']:>11.1f} {s['n_switches']:>8d}{mark}"
             )
+
+
+def _print_summary(args: argparse.Namespace, log: Any, seq: Any, elapsed: float) -> None:
+    """Frames, primitives and segments, and one line per primitive."""
     print(
         f"{log.n_frames} frames, {log.duration:.1f} s -> {seq.n_primitives} primitives, {len(seq.segments)} segments "
         f"({seq.method}, {elapsed:.2f} s)"
@@ -208,19 +247,10 @@ def run_segment(args: argparse.Namespace) -> int:
         cfi = "" if p.cfi_mean is None else " cfi_mean=[" + " ".join(f"{v:.2f}" for v in p.cfi_mean) + "] N"
         lab = f" label={p.label}" if p.label is not None else ""
         print(f"  id {p.id} {p.kind:<10} {p.n_frames:6d} frames{lab}{cfi}")
-    print(f"wrote {args.output}")
-    if args.save_model:
-        model.save(args.save_model, overwrite=args.force)
-        print(f"wrote {args.save_model}")
-    if args.plot:
-        from pbd.segmentation.plot import plot_segmentation
-
-        plot_segmentation(seq, log, args.plot, overwrite=args.force)
-        print(f"wrote {args.plot}")
-    return 0
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
+    """``pbd evaluate-segmentation``: score a primitive sequence against the log's ground-truth labels."""
     from pbd.logs import load
     from pbd.primitives import PrimitiveSequence
     from pbd.segmentation.metrics import evaluate_segmentation

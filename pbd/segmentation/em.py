@@ -114,8 +114,12 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
     scaling : {"sqrt", "log", "none"}
         Compression before standardisation (module docstring).
     covariance_type : {"auto", "full", "diag"}
-        "auto": full covariances up to 12 features (the CFI), diagonal above (raw pads: a full
-        60x60 covariance per primitive has 1830 parameters and overfits the no-contact noise).
+        "auto": full covariances for K <= 2 primitives on up to 13 model features (the CFI),
+        diagonal otherwise: raw pads (a full 60x60 covariance per primitive has 1830 parameters
+        and overfits the no-contact noise), and K >= 3, where a full covariance lets one component
+        stretch along the ramps and the weak holds alike (chosen on the ``tune`` settings family,
+        docs/segmentation.md: screw K = 3 0.875 -> 0.956 mean, writing K = 8 0.803 -> 0.820;
+        K = 2 keeps full covariances, which count more of the ramp frames as the grasp).
     n_init, max_iter, tol, reg_covar
         Passed to ``GaussianMixture`` (reg_covar in standardised units).
     mean_dwell : float
@@ -241,10 +245,16 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         return Z
 
     # ------------------------------------------------------------------ fitting
+    def _covariance_for(self, k: int, n_model_features: int) -> str:
+        """The covariance type of a K = ``k`` mixture in ``n_model_features`` dimensions."""
+        if self.covariance_type != "auto":
+            return str(self.covariance_type)
+        return "full" if k <= 2 and n_model_features <= 13 else "diag"
+
     def _fit_gmm(self, Zfit: NDArray[np.float64], k: int) -> GaussianMixture:
         gmm = GaussianMixture(
             n_components=k,
-            covariance_type=self.covariance_type_,
+            covariance_type=self._covariance_for(k, Zfit.shape[1]),
             n_init=self.n_init,
             max_iter=self.max_iter,
             tol=self.tol,
@@ -262,13 +272,14 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         means: NDArray,
         covs: NDArray,
         rate: float,
+        covariance_type: str,
     ) -> tuple[NDArray[np.int64], float]:
         K = means.shape[0]
         if self.smoothing == "hmm" and K > 1:
             A = sticky_transmat(K, self_transition(rate, self.mean_dwell))
-            logprob, path = viterbi(Z, means, covs, self.covariance_type_, A)
+            logprob, path = viterbi(Z, means, covs, covariance_type, A)
             return path, logprob
-        ll = _log_gaussian(Z, means, covs, self.covariance_type_) + np.log(weights)
+        ll = _log_gaussian(Z, means, covs, covariance_type) + np.log(weights)
         lab = np.argmax(ll, axis=1).astype(np.int64)
         return lab, float(np.sum(ll[np.arange(Z.shape[0]), lab]))
 
@@ -306,10 +317,6 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
 
     def _standardise(self, X: NDArray[np.float64], rate: float) -> NDArray[np.float64]:
         """Fit the scaler on the model features of X (T, d) and return them standardised (T, d_m)."""
-        dm = X.shape[1] + self._n_temporal(X.shape[1])
-        self.covariance_type_ = (
-            ("full" if dm <= 13 else "diag") if self.covariance_type == "auto" else self.covariance_type
-        )
         C = self._model_features(X, rate)
         self.scaler_center_ = C.mean(axis=0)
         sd = C.std(axis=0)
@@ -322,10 +329,11 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         """EM with k components on Zfit, then the decoded ids (T,) of Z and the path log-probability."""
         if Zfit.shape[0] < k:
             raise SegmentationError(
-                f"{Z.shape[0]} frames cannot be split into {k} primitives; give k <= {Zfit.shape[0]} or 'auto'"
+                f"{Z.shape[0]} frames cannot be split into {k} primitives (n_samples = {Z.shape[0]}); "
+                f"give k <= {Zfit.shape[0]} or 'auto'"
             )
         gmm = self._fit_gmm(Zfit, k)
-        lab, logprob = self._decode(Z, gmm.weights_, gmm.means_, gmm.covariances_, rate)
+        lab, logprob = self._decode(Z, gmm.weights_, gmm.means_, gmm.covariances_, rate, gmm.covariance_type)
         return gmm, lab, logprob
 
     def _choose_and_fit(
@@ -353,7 +361,7 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
             fit_and_decode,
             n_frames=Z.shape[0],
             n_features=Z.shape[1],
-            covariance_type=self.covariance_type_,
+            covariance_type=lambda k: self._covariance_for(k, Z.shape[1]),
             switch_penalty=self.switch_penalty,
             n_eff=Z.shape[0] / max(rate * self.evidence_window, 1.0),
         )
@@ -367,6 +375,7 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         weakest primitive is the noncontact one if its mean magnitude is below the threshold.
         """
         weights, means, covs = gmm.weights_, gmm.means_, gmm.covariances_
+        self.covariance_type_ = str(gmm.covariance_type)
         used, first_at = np.unique(lab, return_index=True)
         first = [int(c) for c in used[np.argsort(first_at)]]
         rest = sorted((c for c in range(len(weights)) if c not in first), key=lambda c: -weights[c])
@@ -382,6 +391,7 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         self.rate_ = rate
         self.transmat_ = sticky_transmat(self.n_primitives_, self_transition(rate, self.mean_dwell))
         self.converged_ = bool(gmm.converged_)
+        self.n_iter_ = int(gmm.n_iter_)
         mag = contact_magnitude(X, self._feature_kind(X.shape[1]))
         counts = np.bincount(self.labels_, minlength=order.size)
         sums = np.bincount(self.labels_, weights=mag, minlength=order.size)
@@ -400,7 +410,8 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         check_n_features(X, self.n_features_in_, type(self).__name__)
         rate = self.rate_ if rate is None else float(rate)
         with single_blas_thread():
-            lab, _ = self._decode(self._transform(X, rate), self.weights_, self.means_, self.covariances_, rate)
+            Z = self._transform(X, rate)
+            lab, _ = self._decode(Z, self.weights_, self.means_, self.covariances_, rate, self.covariance_type_)
         return lab
 
     def predict_proba(self, X: ArrayLike, *, rate: float | None = None) -> NDArray[np.float64]:

@@ -1,4 +1,4 @@
-"""Temporal smoothing: Viterbi decoding of a sticky hidden Markov model over Gaussian-mixture emissions.
+r"""Temporal smoothing: Viterbi decoding of a sticky hidden Markov model over Gaussian-mixture emissions.
 
 Matsuo et al. label every frame independently (EM / GMM clustering). Contact states persist for
 hundreds of milliseconds, so we decode the most probable STATE PATH of an HMM whose states are the
@@ -6,7 +6,7 @@ mixture components (same means and covariances), with a "sticky" transition matr
 
 .. math::
 
-    A_{kk} = p, \\qquad A_{kj} = (1 - p)/(K - 1) \\; (j \\ne k), \\qquad p = \\exp(-1 / (f \\, \\tau)),
+    A_{kk} = p, \qquad A_{kj} = (1 - p)/(K - 1) \; (j \ne k), \qquad p = \exp(-1 / (f \, \tau)),
 
 i.e. geometric state durations with mean ≈ τ seconds at frame rate f [Hz]. A switch costs
 ``log(p (K-1) / (1-p))`` nats, so single ambiguous frames no longer flicker while a clear change of

@@ -1,4 +1,4 @@
-"""Choosing the number of primitives K without over-segmenting.
+r"""Choosing the number of primitives K without over-segmenting.
 
 Plain BIC of a Gaussian mixture keeps adding components when a primitive's CFI cloud is not
 Gaussian (a rotation sweeps σ_t over a curved path), and the extra components then alternate
@@ -9,9 +9,9 @@ parameter):
 
 .. math::
 
-    C(K) = -2 \\frac{n}{T} \\log p(X, \\hat z \\mid \\theta_K) + (\\nu_K + \\kappa S_K) \\log n
+    C(K) = -2 \frac{n}{T} \log p(X, \hat z \mid \theta_K) + (\nu_K + \kappa S_K) \log n
 
-with \\hat z the Viterbi path (or the MAP labels without smoothing), \\nu_K the mixture's free
+with \hat z the Viterbi path (or the MAP labels without smoothing), \nu_K the mixture's free
 parameters, S_K the number of label switches along the path and κ the switch penalty. The
 smallest C wins. Frames at 33 Hz are far from independent (a grip changes over hundreds of
 milliseconds), so the T frames carry the evidence of only n = T / (f · w) independent
@@ -53,14 +53,15 @@ def select_n_primitives(
     *,
     n_frames: int,
     n_features: int,
-    covariance_type: str,
+    covariance_type: str | Callable[[int], str],
     switch_penalty: float,
     n_eff: float | None = None,
 ) -> tuple[int, list[dict[str, float]], dict[int, Any]]:
     """Score every K in ``k_values`` and return (best K, scores, fitted models by K).
 
     ``fit_and_decode(k)`` returns (model, labels (T,), path log-probability, BIC, ICL).
-    ``n_eff`` is the effective number of independent observations (default ``n_frames``).
+    ``n_eff`` is the effective number of independent observations (default ``n_frames``);
+    ``covariance_type`` may be a function of K (the fits' covariance type for that K).
     """
     n_eff = float(n_frames) if n_eff is None else float(n_eff)
     scores: list[dict[str, float]] = []
@@ -68,7 +69,8 @@ def select_n_primitives(
     for k in k_values:
         model, labels, logprob, bic, icl = fit_and_decode(k)
         switches = int(np.count_nonzero(labels[1:] != labels[:-1]))
-        nu = gmm_n_parameters(k, n_features, covariance_type)
+        cov = covariance_type(k) if callable(covariance_type) else covariance_type
+        nu = gmm_n_parameters(k, n_features, cov)
         crit = segmentation_criterion(logprob, nu, switches, n_frames, switch_penalty, n_eff)
         used = int(np.unique(labels).size)
         scores.append(

@@ -41,9 +41,11 @@ def _runs(labels: NDArray[Any], time: NDArray[np.float64]) -> list[tuple[Any, fl
 
 
 def _band_row(ax: Any, runs: list[tuple[Any, float, float]], colour: dict[Any, Any], text: dict[Any, str]) -> int:
-    """Coloured bands, each labelled with its own ``text[label]``: inside the band when it fits
-    (text widths are measured), else just above that band with a short leader, on the lowest
-    level free of other labels. Returns the number of levels used above the row.
+    """Draw coloured bands, each labelled with its own ``text[label]``.
+
+    The label goes inside the band when it fits (text widths are measured), else just above that
+    band with a short leader, on the lowest level free of other labels. Returns the number of
+    levels used above the row.
     """
     ax.set_yticks([])
     ax.set_ylim(0, 1)
@@ -92,8 +94,10 @@ def _band_row(ax: Any, runs: list[tuple[Any, float, float]], colour: dict[Any, A
 
 
 def primitive_names(sequence: Any) -> dict[int, str]:
-    """Legend name of each primitive: ``"<id>: <kind>"`` (noncontact / contact), plus the demo
-    labels that cover at least a quarter of its frames (or its label) for a contact primitive.
+    """Legend name of each primitive: ``"<id>: <kind>"`` (noncontact / contact), plus labels.
+
+    A contact primitive also lists the demo labels that cover at least a quarter of its frames
+    (or its label).
     """
     out = {}
     for p in sequence.primitives:

@@ -20,7 +20,11 @@ from sklearn.utils.validation import check_is_fitted
 
 from pbd.errors import SegmentationError
 
-__all__ = ["NotFittedSegmenterError", "check_features", "check_fitted", "check_n_features"]
+__all__ = ["FeatureTypeError", "NotFittedSegmenterError", "check_features", "check_fitted", "check_n_features"]
+
+
+class FeatureTypeError(SegmentationError, TypeError):
+    """Features that are not numbers (also a ``TypeError``, as scikit-learn raises for them)."""
 
 
 class NotFittedSegmenterError(SegmentationError, NotFittedError):
@@ -52,12 +56,17 @@ def check_features(X: ArrayLike, where: str = "features") -> NDArray[np.float64]
     except (TypeError, ValueError) as exc:
         shape = getattr(X, "shape", None)
         got = f"got shape {shape}" if shape is not None else f"got {type(X).__name__}"
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise SegmentationError(f"{where} must be a non-empty (T, d) array of numbers, {got} ({reason})") from None
+        lines = str(exc).splitlines()
+        reason = (
+            " ".join(ln for ln in lines[:1] + [ln for ln in lines if ln.startswith("Reshape")]) or type(exc).__name__
+        )
+        error = FeatureTypeError if isinstance(exc, TypeError) else SegmentationError
+        raise error(f"{where} must be a non-empty (T, d) array of numbers, {got} ({reason})") from None
     bad = np.argwhere(~np.isfinite(A))
     if bad.size:
         t, j = (int(v) for v in bad[0])
-        raise SegmentationError(f"{where}: frame {t}, feature {j} is {A[t, j]}")
+        value = "NaN" if np.isnan(A[t, j]) else ("inf" if A[t, j] > 0 else "-inf")
+        raise SegmentationError(f"{where}: frame {t}, feature {j} is {value}")
     return A
 
 
