@@ -17,9 +17,12 @@ many kinds of *held segment* they have. So:
    held segment"), is clustered by average linkage (``scipy.cluster.hierarchy``); the tree is cut
    at ``separation`` standard deviations. K = the number of clusters (at most ``k_max``).
 
-The constants (``block`` = 0.1 s, ``penalty`` = 1, ``separation`` = 3 sd) were chosen on the
-``tune`` family only (seeds 100-105 of screw and writing, and the real F-Scan insole export);
-docs/segmentation.md reports them on the ``heldout`` family.
+The constants (``block`` = 0.1 s, ``penalty`` = 1, ``separation`` = 2.75 sd,
+``transition_fraction`` = 0.25) were chosen on the ``tune`` family only (seeds 100-115 of screw
+and writing, and the real F-Scan insole export): on a grid of penalty 0.5/1/2, transition fraction
+0.15/0.25/0.35 and cut 2-3.5 sd, penalty 1 with a cut of 2.75 sd is the one setting that gives
+K = 2-3 on all 16 screw logs and 7-9 on all 16 writing logs (3 sd: writing 15/16; 2.5 sd: screw
+15/16), and K = 2 on the insole. docs/segmentation.md reports them on the ``heldout`` family.
 """
 
 from __future__ import annotations
@@ -99,7 +102,7 @@ def changepoint_k(
     k_max: int = 8,
     block: float = 0.1,
     penalty: float = 1.0,
-    separation: float = 3.0,
+    separation: float = 2.75,
     transition_fraction: float = 0.25,
     segments: HeldSegments | None = None,
 ) -> tuple[int, dict[str, Any]]:
