@@ -2,9 +2,12 @@
 
 Run: ``python bench/segmentation.py [--hours 1] [--k 2] [--smoothing hmm] [--temporal none|rate] [--repeat 3]``
 
-``python bench/segmentation.py --reproduce [--seeds 10] [--first-seed 100]`` instead prints the
-reproduction table of Matsuo 2009 Sec. IV (docs/segmentation.md) over that many synthetic subjects,
-with the defaults and with the ``temporal="rate"`` option.
+``python bench/segmentation.py --reproduce [--family tune,heldout] [--first-seed 100,400] [--seeds 8]``
+instead prints the reproduction table of Matsuo 2009 Sec. IV (docs/segmentation.md) over that many
+synthetic subjects per generator-settings family, side by side: the ``tune`` family (where the
+methods were chosen) and the disjoint ``heldout`` family (other seeds and other settings: the
+figures that measure transfer), with the defaults, the ``temporal="rate"`` option and the full
+covariances of before issue 14. ``--family default`` is the embedded demos' settings.
 
 The log is synthetic screw demonstrations of several subjects (``pbd.synth.TASKS["screw"]``)
 concatenated on one time base up to the requested duration, written to HDF5 once. Each timed
@@ -61,17 +64,15 @@ ROT = {"clockwise": "rotation", "counterclockwise": "rotation"}
 TRANS = ("approach", "release")
 PAPER = {"scaling": "none", "smoothing": "none", "covariance_type": "full"}
 TEMPORAL = {"temporal": "rate"}  # the speed-of-change feature (docs/segmentation.md), window 0.2 s
+FULL = {"covariance_type": "full"}  # "full cov": the K >= 3 default before issue 14 (now diagonal)
 
 
-def _stat(values: list[float]) -> str:
-    return f"mean {np.mean(values):.3f} min {np.min(values):.3f} max {np.max(values):.3f}"
-
-
-def reproduce(seeds: list[int], auto: bool, family: str | None = None) -> None:
-    """Matsuo 2009 Sec. IV on synthetic subjects ``seeds``: one line per claim.
+def reproduce(seeds: list[int], auto: bool, family: str | None = None) -> tuple[str, dict[str, str]]:
+    """Matsuo 2009 Sec. IV on synthetic subjects ``seeds``: (column header, {claim: figure}).
 
     ``family``: the logs' generator settings are drawn per seed from that family of
-    :data:`pbd.synth.settings.FAMILIES` (``tune`` for choosing methods, ``heldout`` for reporting).
+    :data:`pbd.synth.settings.FAMILIES` (``tune`` for choosing methods, ``heldout`` / ``wide``
+    for reporting); None: the embedded demos' settings.
     """
     from pbd.segmentation import evaluate_labels
 
@@ -95,8 +96,8 @@ def reproduce(seeds: list[int], auto: bool, family: str | None = None) -> None:
         rows.setdefault("screw K=2 cfi, transitions as rotation: accuracy", []).append(
             acc(m2, log, label_map=all_rot)["accuracy"]
         )
-        for tag, kw in (("", {}), (" temporal=rate", TEMPORAL)):
-            if tag:
+        for tag, kw in (("", {}), (" temporal=rate", TEMPORAL), (" full cov", FULL)):
+            if tag == " temporal=rate":
                 mt = EMSegmenter(2, **kw).fit_log(log)
                 rows.setdefault(f"screw K=2 cfi{tag}, transitions left out: accuracy", []).append(
                     acc(mt, log, label_map=ROT, ignore=TRANS)["accuracy"]
@@ -137,24 +138,36 @@ def reproduce(seeds: list[int], auto: bool, family: str | None = None) -> None:
         rows.setdefault("writing K=8 cfi temporal=rate: accuracy", []).append(
             acc(EMSegmenter(8, **TEMPORAL).fit_log(wlog), wlog)["accuracy"]
         )
+        rows.setdefault("writing K=8 cfi full cov: accuracy", []).append(
+            acc(EMSegmenter(8, **FULL).fit_log(wlog), wlog)["accuracy"]
+        )
         wn = EMSegmenter(8, smoothing="none").fit_log(wlog)
         rows.setdefault("writing K=8 cfi, no smoothing: accuracy", []).append(acc(wn, wlog)["accuracy"])
         if auto:
             autos["screw"].append(EMSegmenter("auto").fit_log(log).n_primitives_)
             autos["writing"].append(EMSegmenter("auto").fit_log(wlog).n_primitives_)
-    print(
-        f"subjects (seeds): {seeds[0]}..{seeds[-1]} ({len(seeds)}), settings family {family or 'default'}, "
-        f"screw rates {min(rates):.0f}-{max(rates):.0f} Hz"
-    )
-    for name, vals in rows.items():
-        print(f"{name:<80} {_stat(vals)}")
+    header = f"{family or 'default'} {seeds[0]}-{seeds[-1]} ({min(rates):.0f}-{max(rates):.0f} Hz)"
+    out = {name: _stat(vals) for name, vals in rows.items()}
     for tag, n in third_ok.items():
-        name = f"screw K=3{tag}: a primitive matched (Hungarian) to approach/release"
-        print(f"{name:<80} {n}/{len(seeds)} subjects")
+        out[f"screw K=3{tag}: a primitive matched (Hungarian) to approach/release"] = f"{n}/{len(seeds)} subjects"
     if auto:
         for task, ks in autos.items():
-            hist = {k: ks.count(k) for k in sorted(set(ks))}
-            print(f"{f'{task} K=auto: chosen K (K: subjects)':<80} {hist}")
+            hist = ", ".join(f"{k}: {ks.count(k)}" for k in sorted(set(ks)))
+            out[f"{task} K=auto: chosen K (K: subjects)"] = hist
+    return header, out
+
+
+def print_side_by_side(columns: list[tuple[str, dict[str, str]]]) -> None:
+    """One line per claim, one column per settings family (the first family's claims, in order)."""
+    width = 2 + max(max(len(h) for h, _ in columns), max(len(v) for _, col in columns for v in col.values()))
+    left = 2 + max(len(name) for name in columns[0][1])
+    print(f"{'figure':<{left}}" + "".join(f"{h:<{width}}" for h, _ in columns).rstrip())
+    for name in columns[0][1]:
+        print(f"{name:<{left}}" + "".join(f"{col.get(name, '-'):<{width}}" for _, col in columns).rstrip())
+
+
+def _stat(values: list[float]) -> str:
+    return f"mean {np.mean(values):.3f} (min {np.min(values):.3f})"
 
 
 def main() -> None:
@@ -165,18 +178,32 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--temporal", default="none", choices=("none", "rate"), help="EMSegmenter temporal option")
     ap.add_argument("--reproduce", action="store_true", help="print the Matsuo 2009 reproduction table instead")
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--first-seed", type=int, default=100)
+    ap.add_argument("--seeds", type=int, default=8, help="--reproduce: subjects per settings family (default 8)")
+    ap.add_argument(
+        "--first-seed",
+        default="100,400",
+        help="--reproduce: first seed of each family, comma-separated in the order of --family (default 100,400)",
+    )
     ap.add_argument("--no-auto", action="store_true", help="--reproduce without the (slower) K=auto rows")
     ap.add_argument(
         "--family",
-        choices=("tune", "heldout", "wide"),
-        default=None,
-        help="--reproduce on logs of this generator-settings family (default: the embedded demos' settings)",
+        default="tune,heldout",
+        help="--reproduce: generator-settings families side by side, comma-separated, of tune, heldout, wide "
+        "and default (the embedded demos' settings); default tune,heldout",
     )
     args = ap.parse_args()
     if args.reproduce:
-        reproduce(list(range(args.first_seed, args.first_seed + args.seeds)), auto=not args.no_auto, family=args.family)
+        families = [f.strip() for f in args.family.split(",") if f.strip()]
+        firsts = [int(x) for x in str(args.first_seed).split(",")]
+        if len(firsts) == 1:
+            firsts = firsts * len(families)
+        if len(firsts) != len(families) or any(f not in ("tune", "heldout", "wide", "default") for f in families):
+            ap.error("--family: names of tune, heldout, wide, default, one --first-seed each (or one for all)")
+        columns = []
+        for family, first in zip(families, firsts, strict=True):
+            seeds = list(range(first, first + args.seeds))
+            columns.append(reproduce(seeds, auto=not args.no_auto, family=None if family == "default" else family))
+        print_side_by_side(columns)
         return
     k = args.k if args.k == "auto" else int(args.k)
     log = hour_log(args.hours)
