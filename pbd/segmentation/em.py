@@ -12,7 +12,8 @@ Method
    speed of change of the contact magnitude, log(1 + |d/dt log(1 + ||W_f||_F / 1 N)| · 1 s), a
    least-squares slope over a centred window of ``temporal_window`` [s]
    (:mod:`pbd.features.temporal`). Approach/release are ramps, steady grasps plateaus.
-3. EM over a Gaussian mixture with K components (sklearn ``GaussianMixture``; full covariances,
+3. EM over a Gaussian mixture with K components (sklearn ``GaussianMixture``; full covariances
+   for K <= 2 on the CFI, diagonal for K >= 3 and for raw pads (``covariance_type="auto"``),
    ``n_init`` restarts, fixed ``random_state``). Long logs are fitted on an evenly strided
    subsample of ``max_fit_frames`` frames (then every frame is labelled).
 4. Labelling: ``smoothing="none"`` = the paper (each frame to its most probable component);
@@ -118,7 +119,7 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         diagonal otherwise: raw pads (a full 60x60 covariance per primitive has 1830 parameters
         and overfits the no-contact noise), and K >= 3, where a full covariance lets one component
         stretch along the ramps and the weak holds alike (chosen on the ``tune`` settings family,
-        docs/segmentation.md: screw K = 3 0.875 -> 0.956 mean, writing K = 8 0.803 -> 0.820;
+        docs/segmentation.md: screw K = 3 0.875 -> 0.956 mean, writing K = 8 0.808 -> 0.807;
         K = 2 keeps full covariances, which count more of the ramp frames as the grasp).
     n_init, max_iter, tol, reg_covar
         Passed to ``GaussianMixture`` (reg_covar in standardised units).
