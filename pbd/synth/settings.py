@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pbd.errors import ConfigError
+from pbd.errors import ConfigError, unknown_choice
 
 __all__ = [
     "FAMILIES",
@@ -82,7 +82,7 @@ def ramp(u: NDArray[np.float64], shape: str) -> NDArray[np.float64]:
         return (1.0 / (1.0 + np.exp(-10.0 * (v - 0.5))) - lo) / (hi - lo)
     if shape in ("smoothstep", "overshoot"):
         return v * v * (3.0 - 2.0 * v)
-    raise ConfigError(f"ramp shape must be one of {list(RAMP_SHAPES)}, got {shape!r}")
+    raise ConfigError(unknown_choice("ramp shape", shape, RAMP_SHAPES))
 
 
 @dataclass(frozen=True)
@@ -286,7 +286,7 @@ def resolve_settings(
         raise ConfigError("synth: give settings or family, not both")
     if family is not None:
         if family not in FAMILIES:
-            raise ConfigError(f"synth: unknown settings family {family!r}; valid: {', '.join(FAMILIES)}")
+            raise ConfigError(unknown_choice("settings family", family, FAMILIES, where="synth"))
         settings = FAMILIES[family].draw(seed, device=device)
     settings = settings if settings is not None else DemoSettings()
     if not isinstance(settings, DemoSettings):
@@ -301,8 +301,10 @@ def resolve_settings(
 def annotate_bounds(
     bounds: NDArray[np.int64], settings: DemoSettings, rate: float, rng: np.random.Generator
 ) -> NDArray[np.int64]:
-    """Label boundaries (P+1,) as a human annotator places them: each inner boundary moved by
-    N(label_bias, label_jitter) seconds, kept strictly increasing (every phase >= 1 frame).
+    """Label boundaries (P+1,) as a human annotator places them.
+
+    Each inner boundary is moved by N(label_bias, label_jitter) seconds and kept strictly
+    increasing (every phase >= 1 frame).
     """
     b = np.asarray(bounds, dtype=np.int64).copy()
     if settings.label_jitter == 0 and settings.label_bias == 0:
@@ -318,8 +320,10 @@ def annotate_bounds(
 
 
 def settings_rng(seed: int, stream: int) -> np.random.Generator:
-    """A generator for the settings' own randomness of recording ``seed`` (independent of the
-    subject, protocol, device and noise streams, which the default settings leave untouched).
+    """A generator for the settings' own randomness of recording ``seed``.
+
+    It is independent of the subject, protocol, device and noise streams, which the default
+    settings leave untouched.
     """
     return np.random.default_rng([int(seed), _SETTINGS_STREAM, int(stream)])
 
