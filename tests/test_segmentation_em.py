@@ -195,3 +195,15 @@ def test_models_saved_before_the_temporal_option_load_without_it() -> None:
     old = EMSegmenter.from_dict(d)
     assert old.temporal == "none"
     np.testing.assert_array_equal(old.predict(X), m.labels_)
+
+
+def test_saved_model_with_unknown_keys_or_params_names_the_valid_ones() -> None:
+    """Issue 16: "unknown X; valid: ..." built by pbd.errors.unknown_choice, prefixed by where it is."""
+    rng = np.random.default_rng(5)
+    X, _ = blocks(rng, [(60, LOW), (60, HIGH)])
+    d = EMSegmenter(n_primitives=2).fit(X).to_dict()
+    with pytest.raises(ModelFormatError, match=r"^m\.json: unknown key\(s\) 'colour'; valid: contact_magnitude, "):
+        EMSegmenter.from_dict({**d, "colour": "red"}, where="m.json")
+    with pytest.raises(ModelFormatError, match=r"^m\.json: unknown params 'kp_posture'; valid: covariance_type, "):
+        EMSegmenter.from_dict({**d, "params": {**d["params"], "kp_posture": 1}}, where="m.json")
+    assert np.array_equal(EMSegmenter.from_dict(d, where="m.json").predict(X), EMSegmenter(2).fit(X).labels_)
