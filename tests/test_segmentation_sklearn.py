@@ -3,8 +3,9 @@
 ``EMSegmenter`` is a scikit-learn clusterer (``fit``, ``predict``, ``fit_predict``, ``labels_``)
 whose input rows are frames *in time order*: with the default sticky-HMM decoding a frame's label
 depends on its neighbours, so a check that shuffles the rows and expects the same labels per row
-cannot hold. Those checks are listed below as expected failures, with the reason; every other
-check of ``parametrize_with_checks`` must pass. With ``smoothing="none"`` (the paper's per-frame
+need not hold (on some random data it happens to). Those checks are listed below as expected
+failures (not strict), with the reason; every other check of ``parametrize_with_checks`` must
+pass. With ``smoothing="none"`` (the paper's per-frame
 labels) no check is expected to fail; ``temporal="rate"`` features are computed over neighbouring
 frames, so the subset and sample-order checks cannot hold for it either.
 """
@@ -46,6 +47,7 @@ def expected_failed_checks(estimator: EMSegmenter) -> dict[str, str]:
 @parametrize_with_checks(
     [EMSegmenter(), EMSegmenter(smoothing="none"), EMSegmenter(3, temporal="rate")],
     expected_failed_checks=expected_failed_checks,
+    xfail_strict=False,  # on some random data a shuffle happens not to change a label: then it passes
 )
 def test_sklearn_estimator_checks(estimator, check) -> None:
     check(estimator)

@@ -120,7 +120,9 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         and overfits the no-contact noise), and K >= 3, where a full covariance lets one component
         stretch along the ramps and the weak holds alike (chosen on the ``tune`` settings family,
         docs/segmentation.md: screw K = 3 0.875 -> 0.956 mean, writing K = 8 0.808 -> 0.807;
-        K = 2 keeps full covariances, which count more of the ramp frames as the grasp).
+        K = 2 keeps full covariances, which count more of the ramp frames as the grasp). The
+        path criterion of ``k_selection="criterion"`` compares fits over K and keeps full
+        covariances for every K on the CFI (its price on parameters was set for them).
     n_init, max_iter, tol, reg_covar
         Passed to ``GaussianMixture`` (reg_covar in standardised units).
     mean_dwell : float
@@ -250,7 +252,11 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         """The covariance type of a K = ``k`` mixture in ``n_model_features`` dimensions."""
         if self.covariance_type != "auto":
             return str(self.covariance_type)
-        return "full" if k <= 2 and n_model_features <= 13 else "diag"
+        if n_model_features > 13:
+            return "diag"
+        # the path criterion prices parameters across K = 1..k_max: its fits keep one covariance type
+        by_criterion = self.n_primitives == "auto" and self.k_selection == "criterion"
+        return "full" if k <= 2 or by_criterion else "diag"
 
     def _fit_gmm(self, Zfit: NDArray[np.float64], k: int) -> GaussianMixture:
         gmm = GaussianMixture(
