@@ -86,7 +86,7 @@ def test_auto_picks_the_number_of_blocks_and_reports_scores() -> None:
 def test_save_load_roundtrip_predicts_the_same(tmp_path) -> None:
     rng = np.random.default_rng(4)
     X, _ = blocks(rng, [(60, LOW), (60, MID), (60, HIGH)])
-    m = EMSegmenter(n_primitives=3).fit(X)
+    m = EMSegmenter(n_primitives=3, covariance_type="full").fit(X)  # K >= 3 defaults to diagonal since issue 14
     path = m.save(tmp_path / "m.json")
     d = json.loads(path.read_text())
     assert d["schema"] == "pbd.em-segmenter/1"
@@ -165,7 +165,7 @@ def test_temporal_rate_column_roundtrip_and_a_log_at_another_rate(tmp_path) -> N
     from pbd.synth import TASKS
 
     log = TASKS["screw"](seed=3, duration_scale=0.5)
-    m = EMSegmenter(n_primitives=3, temporal="rate").fit_log(log)
+    m = EMSegmenter(n_primitives=3, temporal="rate", covariance_type="full").fit_log(log)  # full: as measured
     d = json.loads(m.save(tmp_path / "m.json").read_text())
     assert d["params"]["temporal"] == "rate" and d["params"]["temporal_window"] == 0.2
     assert np.asarray(d["gmm"]["means"]).shape == (3, 7) and d["n_features"] == 6
@@ -195,3 +195,15 @@ def test_models_saved_before_the_temporal_option_load_without_it() -> None:
     old = EMSegmenter.from_dict(d)
     assert old.temporal == "none"
     np.testing.assert_array_equal(old.predict(X), m.labels_)
+
+
+def test_saved_model_with_unknown_keys_or_params_names_the_valid_ones() -> None:
+    """Issue 16: "unknown X; valid: ..." built by pbd.errors.unknown_choice, prefixed by where it is."""
+    rng = np.random.default_rng(5)
+    X, _ = blocks(rng, [(60, LOW), (60, HIGH)])
+    d = EMSegmenter(n_primitives=2).fit(X).to_dict()
+    with pytest.raises(ModelFormatError, match=r"^m\.json: unknown key\(s\) 'colour'; valid: contact_magnitude, "):
+        EMSegmenter.from_dict({**d, "colour": "red"}, where="m.json")
+    with pytest.raises(ModelFormatError, match=r"^m\.json: unknown params 'kp_posture'; valid: covariance_type, "):
+        EMSegmenter.from_dict({**d, "params": {**d["params"], "kp_posture": 1}}, where="m.json")
+    assert np.array_equal(EMSegmenter.from_dict(d, where="m.json").predict(X), EMSegmenter(2).fit(X).labels_)
