@@ -14,7 +14,7 @@ The module's ``register(subparsers)`` adds the parser(s) with the same name(s) a
 (``tests/test_cli.py`` checks the table against what the modules register), and keeps heavy
 imports (numpy, h5py, mujoco, pinocchio, matplotlib, scipy, sklearn, ...) inside its handlers.
 A subcommand of an existing command (e.g. ``pbd import lerobot``) is registered by the module
-that owns the command (``pbd.logs.commands`` for ``import``), which may delegate to another
+that owns the command (``pbd.lerobot.import_commands`` for ``import``), which may delegate to another
 module's register function, as ``pbd.segmentation.commands`` does for ``train-tactile``. A module
 listed only in :data:`COMMAND_MODULES` still works, but is imported on every call.
 
@@ -59,7 +59,8 @@ EXIT_INTERRUPTED = 130
 """Interrupted (Ctrl-C / SIGINT)."""
 
 COMMAND_MODULES = (
-    "pbd.logs.commands",  # import, info
+    "pbd.lerobot.import_commands",  # import (csv, tekscan from pbd.logs; lerobot)
+    "pbd.logs.commands",  # info
     "pbd.synth.commands",  # synth
     "pbd.objects.commands",  # object
     "pbd.segmentation.commands",  # segment, train-tactile, evaluate-segmentation
@@ -77,7 +78,7 @@ COMMAND_MODULES = (
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "import": (
-        "pbd.logs.commands",
+        "pbd.lerobot.import_commands",
         "import a recorded demo (CSV, Tekscan ASCII export, LeRobot v3 dataset) into .h5 logs",
     ),
     "info": ("pbd.logs.commands", "one-screen summary of a .h5 log"),

@@ -104,7 +104,7 @@ def _cmd_import_lerobot(args: argparse.Namespace) -> int:
     return 0
 
 
-def register_import(import_subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register_import(import_subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add ``lerobot`` beside ``csv`` / ``tekscan`` under ``pbd import``."""
     p = import_subparsers.add_parser(
         "lerobot",
@@ -130,7 +130,7 @@ def register_import(import_subparsers: argparse._SubParsersAction) -> None:  # t
     )
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add ``export`` (with its ``lerobot`` format) to the ``pbd`` parser."""
     exp = subparsers.add_parser("export", help="export logs to another ecosystem's format (LeRobot v3)")
     esub = exp.add_subparsers(dest="export_format", metavar="FORMAT", required=True)

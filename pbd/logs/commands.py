@@ -1,4 +1,8 @@
-"""CLI: ``pbd import csv|tekscan``, ``pbd info``, ``pbd layout`` (thin wrappers over pbd.logs)."""
+"""CLI: ``pbd import csv|tekscan``, ``pbd info``, ``pbd layout`` (thin wrappers over pbd.logs).
+
+The ``import`` command itself is registered by :mod:`pbd.lerobot.import_commands`, above both
+packages, so that pbd.logs needs nothing from pbd.lerobot.
+"""
 
 from __future__ import annotations
 
@@ -15,7 +19,7 @@ from pbd._command_io import command_io
 if TYPE_CHECKING:  # the CLI imports numpy, h5py and the loaders only when a handler runs (lazy start-up)
     from pbd.logs.demo_log import DemoLog
 
-__all__ = ["register"]
+__all__ = ["register", "register_import_formats"]
 
 
 def _write_log(log: DemoLog, args: argparse.Namespace, source: str) -> None:
@@ -100,14 +104,15 @@ def _cmd_layout(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Add ``import``, ``info`` and ``layout`` to the ``pbd`` parser."""
-    imp = subparsers.add_parser(
-        "import", help="import a recorded demo (CSV, Tekscan ASCII export, LeRobot v3 dataset) into .h5 logs"
-    )
-    isub = imp.add_subparsers(dest="import_format", metavar="FORMAT", required=True)
+def register_import_formats(import_subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add ``csv`` and ``tekscan`` under ``pbd import`` (the command itself: :mod:`pbd.lerobot.import_commands`).
 
-    c = isub.add_parser(
+    Parameters
+    ----------
+    import_subparsers:
+        The sub-parsers action of the ``import`` parser.
+    """
+    c = import_subparsers.add_parser(
         "csv",
         help="CSV: header 'time,<sensor names>[,label]', one row per frame",
         description="Import a CSV demo: a header 'time,<sensor names>' (any order, matched to the layout by name, "
@@ -124,7 +129,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     c.add_argument("--force", action="store_true", help="overwrite an existing output")
     c.set_defaults(func=command_io(_cmd_import_csv, inputs=("csv", "layout"), outputs=("output",), positional=("csv",)))
 
-    t = isub.add_parser(
+    t = import_subparsers.add_parser(
         "tekscan",
         help="Tekscan ASCII movie export (I-Scan .csv, F-Scan .asf)",
         description="Import a Tekscan ASCII movie export: one sensor per in-map cell, pressures converted to "
@@ -142,10 +147,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         func=command_io(_cmd_import_tekscan, inputs=("export",), outputs=("output",), positional=("export",))
     )
 
-    from pbd.lerobot.commands import register_import  # no heavy imports: pyarrow loads in the handler
 
-    register_import(isub)
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add ``info`` and ``layout`` to the ``pbd`` parser.
 
+    Parameters
+    ----------
+    subparsers:
+        The sub-parsers action of the ``pbd`` parser.
+    """
     i = subparsers.add_parser("info", help="one-screen summary of a .h5 log")
     i.add_argument("log", metavar="LOG.h5")
     i.set_defaults(func=_cmd_info)
