@@ -89,7 +89,7 @@ def _cmd_import_lerobot(args: argparse.Namespace) -> int:
     n_videos = 0
     for ep, h5, pj, vids in plan:
         save(ep.log, h5, overwrite=args.force)
-        if pj is not None:
+        if pj is not None and ep.primitives is not None:
             ep.primitives.save(pj, overwrite=args.force)
         for key, dst in vids.items():
             v = ep.videos[key]

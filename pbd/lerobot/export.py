@@ -12,12 +12,14 @@ import os
 import shutil
 import tempfile
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+from numpy.typing import NDArray
 
 from pbd._io import to_jsonable
 from pbd.errors import ConfigError, LogFormatError, OutputExistsError
@@ -304,136 +306,178 @@ def export_lerobot(
     return result._replace(root=out)
 
 
-def _write(
-    root: Path,
-    logs: list[DemoLog],
-    stored: list[np.ndarray],
-    sources: list[str | None],
-    prims: list[PrimitiveSequence | None],
-    vids: list[Any],
-    fps: int,
-    where: list[str],
-) -> ExportResult:
-    tasks: list[str] = []
-    task_of: dict[str, int] = {}
-    subtasks: list[str] = []
-    subtask_of: dict[str, int] = {}
-    labels: list[str] = []
-    label_of: dict[str, int] = {}
-    any_subtask = False
-    any_label = any(log.labels is not None for log in logs)
-    frames_all: list[EpisodeFrames] = []
-    for i, log in enumerate(logs):
-        fr = episode_frames(log, stored[i], prims[i])
-        if frames_all:
-            _features_match(frames_all[0].features, fr.features, where[i])
-        any_subtask |= fr.subtasks is not None
-        frames_all.append(fr)
-    features: dict[str, dict[str, Any]] = dict(frames_all[0].features)
-    units: dict[str, Any] = dict(frames_all[0].units)
-    video_info = None
-    ep_rows: list[dict[str, Any]] = []
-    ep_meta: list[dict[str, Any]] = []
-    all_stats: dict[str, list[FeatureStats]] = {}
-    data = _DataWriter(root)
-    offset = 0
-    try:
-        for i, (log, fr) in enumerate(zip(logs, frames_all, strict=True)):
-            t = log.n_frames
-            task = _task(log)
-            if task not in task_of:
-                task_of[task] = len(tasks)
-                tasks.append(task)
-            cols: dict[str, np.ndarray] = dict(fr.columns)
-            cols["timestamp"] = (log.time - log.time[0]).astype(np.float32)
-            cols["frame_index"] = np.arange(t, dtype=np.int64)
-            cols["episode_index"] = np.full(t, i, dtype=np.int64)
-            cols["index"] = np.arange(offset, offset + t, dtype=np.int64)
-            cols["task_index"] = np.full(t, task_of[task], dtype=np.int64)
-            if any_subtask:
-                cols["subtask_index"] = _index_of(subtasks, subtask_of, fr.subtasks, t)
-            if any_label:
-                cols["label_index"] = _index_of(labels, label_of, log.labels, t)
-            table = pa.table({k: to_arrow(v) for k, v in cols.items()})
-            chunk, file = data.write(table)
-            stats = {k: feature_stats(v) for k, v in cols.items()}
-            for k, st in stats.items():
-                all_stats.setdefault(k, []).append(st)
-            row: dict[str, Any] = {
-                "episode_index": i,
-                "tasks": [task],
-                "length": t,
-                "data/chunk_index": chunk,
-                "data/file_index": file,
-                "dataset_from_index": offset,
-                "dataset_to_index": offset + t,
-            }
-            if vids[i] is not None:
-                vchunk, vfile = divmod(i, CHUNKS_SIZE)
-                rel = VIDEO_PATH.format(video_key=VIDEO_KEY, chunk_index=vchunk, file_index=vfile)
-                info = encode_video(Path(vids[i]), root / rel, log.rate, t)
-                video_info = video_info or info
-                stats[VIDEO_KEY] = video_stats(root / rel, t)
-                all_stats.setdefault(VIDEO_KEY, []).append(stats[VIDEO_KEY])
-                row.update(
-                    {
-                        f"videos/{VIDEO_KEY}/chunk_index": vchunk,
-                        f"videos/{VIDEO_KEY}/file_index": vfile,
-                        f"videos/{VIDEO_KEY}/from_timestamp": 0.0,
-                        f"videos/{VIDEO_KEY}/to_timestamp": float(t) / log.rate,
-                    }
-                )
-            row["meta/episodes/chunk_index"] = 0
-            row["meta/episodes/file_index"] = 0
-            row.update(_stats_columns(stats))
-            ep_rows.append(row)
-            entry: dict[str, Any] = {
-                "episode_index": i,
-                "source": sources[i],
-                "meta": log.meta,
-                "has_labels": log.labels is not None,
-                "subtask_names": None if fr.subtasks is None else _first_appearance(fr.subtasks),
-                "primitives": None if prims[i] is None else prims[i].to_dict(),
-                "channels": write_channels(log, root, i),
-            }
-            if log.layout.to_dict() != logs[0].layout.to_dict():
-                entry["layout"] = log.layout.to_dict()
-            ep_meta.append(entry)
-            offset += t
-    finally:
-        data.close()
+class _NameTable:
+    """Names in order of first use (tasks, subtasks, labels): a name's index is its row in the table."""
 
+    def __init__(self) -> None:
+        self.names: list[str] = []
+        self.index: dict[str, int] = {}
+
+    def add(self, name: str) -> int:
+        """The index of ``name``, appended at the end if new."""
+        if name not in self.index:
+            self.index[name] = len(self.names)
+            self.names.append(name)
+        return self.index[name]
+
+    def codes(self, values: NDArray[np.str_] | None, n: int) -> NDArray[np.int64]:
+        """The index of each of the ``n`` frames' names (-1 for ``""`` or no ``values``)."""
+        return _index_of(self.names, self.index, values, n)
+
+
+@dataclass
+class _Catalog:
+    """What the episodes written so far add to the dataset's meta files."""
+
+    has_subtasks: bool
+    """Some episode has subtasks (a primitive per frame): every episode gets a ``subtask_index``."""
+    has_labels: bool
+    """Some episode has ground-truth labels: every episode gets a ``label_index``."""
+    tasks: _NameTable = field(default_factory=_NameTable)
+    subtasks: _NameTable = field(default_factory=_NameTable)
+    labels: _NameTable = field(default_factory=_NameTable)
+    episode_rows: list[dict[str, Any]] = field(default_factory=list)
+    """One row of ``meta/episodes`` per episode."""
+    episode_meta: list[dict[str, Any]] = field(default_factory=list)
+    """One entry of ``meta/pbd.json`` ``episodes`` per episode."""
+    stats: dict[str, list[FeatureStats]] = field(default_factory=dict)
+    """Feature key -> the statistics of each episode."""
+    video_info: dict[str, Any] | None = None
+    n_frames: int = 0
+
+    def add_stats(self, stats: dict[str, FeatureStats]) -> None:
+        for key, st in stats.items():
+            self.stats.setdefault(key, []).append(st)
+
+
+def _episode_columns(
+    log: DemoLog, fr: EpisodeFrames, i: int, offset: int, task_index: int, cat: _Catalog
+) -> dict[str, NDArray[Any]]:
+    """The data columns of episode ``i``: its features, then LeRobot's index columns."""
+    t = log.n_frames
+    cols: dict[str, NDArray[Any]] = dict(fr.columns)
+    cols["timestamp"] = (log.time - log.time[0]).astype(np.float32)
+    cols["frame_index"] = np.arange(t, dtype=np.int64)
+    cols["episode_index"] = np.full(t, i, dtype=np.int64)
+    cols["index"] = np.arange(offset, offset + t, dtype=np.int64)
+    cols["task_index"] = np.full(t, task_index, dtype=np.int64)
+    if cat.has_subtasks:
+        cols["subtask_index"] = cat.subtasks.codes(fr.subtasks, t)
+    if cat.has_labels:
+        cols["label_index"] = cat.labels.codes(log.labels, t)
+    return cols
+
+
+def _episode_video(root: Path, i: int, video: Any, log: DemoLog, cat: _Catalog) -> tuple[FeatureStats, dict[str, Any]]:
+    """Encode episode ``i``'s MP4 into the dataset: its statistics and its ``videos/...`` episode columns."""
+    t = log.n_frames
+    vchunk, vfile = divmod(i, CHUNKS_SIZE)
+    rel = VIDEO_PATH.format(video_key=VIDEO_KEY, chunk_index=vchunk, file_index=vfile)
+    info = encode_video(Path(video), root / rel, log.rate, t)
+    cat.video_info = cat.video_info or info
+    row = {
+        f"videos/{VIDEO_KEY}/chunk_index": vchunk,
+        f"videos/{VIDEO_KEY}/file_index": vfile,
+        f"videos/{VIDEO_KEY}/from_timestamp": 0.0,
+        f"videos/{VIDEO_KEY}/to_timestamp": float(t) / log.rate,
+    }
+    return video_stats(root / rel, t), row
+
+
+class _EpisodeInputs(NamedTuple):
+    """What one episode is written from besides its log and frames."""
+
+    source: str | None
+    primitives: PrimitiveSequence | None
+    video: Any
+    first_layout: dict[str, Any]
+    """The first log's layout (``to_dict``): another layout is kept in the episode's entry."""
+
+
+def _write_episode(
+    root: Path, data: _DataWriter, i: int, log: DemoLog, fr: EpisodeFrames, ep: _EpisodeInputs, cat: _Catalog
+) -> None:
+    """Write episode ``i``'s data rows (and video, channels) and add it to ``cat``."""
+    t, offset = log.n_frames, cat.n_frames
+    task = _task(log)
+    cols = _episode_columns(log, fr, i, offset, cat.tasks.add(task), cat)
+    chunk, file = data.write(pa.table({k: to_arrow(v) for k, v in cols.items()}))
+    stats = {k: feature_stats(v) for k, v in cols.items()}
+    cat.add_stats(stats)
+    row: dict[str, Any] = {
+        "episode_index": i,
+        "tasks": [task],
+        "length": t,
+        "data/chunk_index": chunk,
+        "data/file_index": file,
+        "dataset_from_index": offset,
+        "dataset_to_index": offset + t,
+    }
+    if ep.video is not None:
+        stats[VIDEO_KEY], video_row = _episode_video(root, i, ep.video, log, cat)
+        cat.stats.setdefault(VIDEO_KEY, []).append(stats[VIDEO_KEY])
+        row.update(video_row)
+    row["meta/episodes/chunk_index"] = 0
+    row["meta/episodes/file_index"] = 0
+    row.update(_stats_columns(stats))
+    cat.episode_rows.append(row)
+    entry: dict[str, Any] = {
+        "episode_index": i,
+        "source": ep.source,
+        "meta": log.meta,
+        "has_labels": log.labels is not None,
+        "subtask_names": None if fr.subtasks is None else _first_appearance(fr.subtasks),
+        "primitives": None if ep.primitives is None else ep.primitives.to_dict(),
+        "channels": write_channels(log, root, i),
+    }
+    if log.layout.to_dict() != ep.first_layout:
+        entry["layout"] = log.layout.to_dict()
+    cat.episode_meta.append(entry)
+    cat.n_frames = offset + t
+
+
+def _write_json(root: Path, rel: str, obj: Any) -> None:
+    try:
+        text = json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n"
+    except (TypeError, ValueError) as exc:
+        raise LogFormatError(f"{rel}: a log's meta cannot be stored as strict JSON ({exc})") from None
+    (root / rel).write_text(text, encoding="utf-8")
+
+
+def _write_meta(root: Path, logs: list[DemoLog], first: EpisodeFrames, fps: int, cat: _Catalog) -> dict[str, Any]:
+    """Write ``meta/``: episodes, tasks, subtasks, labels, info, stats and pbd.json; the features declared."""
+    any_subtask, any_label = cat.has_subtasks, cat.has_labels
+    features: dict[str, dict[str, Any]] = dict(first.features)
     for extra in (["subtask_index"] if any_subtask else []) + (["label_index"] if any_label else []):
         features[extra] = {"dtype": "int64", "shape": [1], "names": None}
-    if video_info is not None:
-        features[VIDEO_KEY] = video_info
+    if cat.video_info is not None:
+        features[VIDEO_KEY] = cat.video_info
     features.update(DEFAULT_FEATURES)
-    units.update({"timestamp": "s"})
+    units: dict[str, Any] = {**first.units, "timestamp": "s"}
     (root / "meta").mkdir(parents=True, exist_ok=True)
     ep_path = root / EPISODES_PATH.format(chunk_index=0, file_index=0)
     ep_path.parent.mkdir(parents=True, exist_ok=True)
-    pq.write_table(pa.Table.from_pylist(ep_rows), ep_path, compression="snappy")
-    write_tasks(tasks, root / TASKS_PATH)
+    pq.write_table(pa.Table.from_pylist(cat.episode_rows), ep_path, compression="snappy")
+    write_tasks(cat.tasks.names, root / TASKS_PATH)
     if any_subtask:
-        write_name_table(subtasks, "subtask", root / SUBTASKS_PATH)
+        write_name_table(cat.subtasks.names, "subtask", root / SUBTASKS_PATH)
     if any_label:
-        write_name_table(labels, "label", root / LABELS_PATH)
+        write_name_table(cat.labels.names, "label", root / LABELS_PATH)
     info = {
         "codebase_version": CODEBASE_VERSION,
         "robot_type": logs[0].meta.get("robot") if isinstance(logs[0].meta.get("robot"), str) else None,
         "total_episodes": len(logs),
-        "total_frames": offset,
-        "total_tasks": len(tasks),
+        "total_frames": cat.n_frames,
+        "total_tasks": len(cat.tasks.names),
         "chunks_size": CHUNKS_SIZE,
         "data_files_size_in_mb": DATA_FILES_SIZE_IN_MB,
         "video_files_size_in_mb": VIDEO_FILES_SIZE_IN_MB,
         "fps": fps,
         "splits": {"train": f"0:{len(logs)}"},
         "data_path": DATA_PATH,
-        "video_path": VIDEO_PATH if video_info is not None else None,
+        "video_path": VIDEO_PATH if cat.video_info is not None else None,
         "features": features,
     }
-    stats_json = {k: merge_stats(v).to_dict() for k, v in all_stats.items()}
     pbd_meta = {
         "schema": PBD_SCHEMA,
         "readings_feature": READINGS_KEY,
@@ -441,13 +485,42 @@ def _write(
         "units": units,
         "subtasks": "meta/subtasks.parquet" if any_subtask else None,
         "labels": "meta/labels.parquet" if any_label else None,
-        "episodes": ep_meta,
+        "episodes": cat.episode_meta,
     }
-    for rel, obj in ((INFO_PATH, info), (STATS_PATH, stats_json), (PBD_META_PATH, pbd_meta)):
-        try:
-            text = json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n"
-        except (TypeError, ValueError) as exc:
-            raise LogFormatError(f"{rel}: a log's meta cannot be stored as strict JSON ({exc})") from None
-        (root / rel).write_text(text, encoding="utf-8")
+    _write_json(root, INFO_PATH, info)
+    _write_json(root, STATS_PATH, {k: merge_stats(v).to_dict() for k, v in cat.stats.items()})
+    _write_json(root, PBD_META_PATH, pbd_meta)
+    return features
+
+
+def _write(
+    root: Path,
+    logs: list[DemoLog],
+    stored: list[NDArray[Any]],
+    sources: list[str | None],
+    prims: Sequence[PrimitiveSequence | None],
+    vids: list[Any],
+    fps: int,
+    where: list[str],
+) -> ExportResult:
+    frames_all: list[EpisodeFrames] = []
+    for i, log in enumerate(logs):
+        fr = episode_frames(log, stored[i], prims[i])
+        if frames_all:
+            _features_match(frames_all[0].features, fr.features, where[i])
+        frames_all.append(fr)
+    first_layout = logs[0].layout.to_dict()
+    cat = _Catalog(
+        has_subtasks=any(fr.subtasks is not None for fr in frames_all),
+        has_labels=any(log.labels is not None for log in logs),
+    )
+    data = _DataWriter(root)
+    try:
+        for i, (log, fr) in enumerate(zip(logs, frames_all, strict=True)):
+            ep = _EpisodeInputs(sources[i], prims[i], vids[i], first_layout)
+            _write_episode(root, data, i, log, fr, ep, cat)
+    finally:
+        data.close()
+    features = _write_meta(root, logs, frames_all[0], fps, cat)
     n_bytes = sum(p.stat().st_size for p in root.rglob("*") if p.is_file())
-    return ExportResult(root, len(logs), offset, fps, features, video_info is not None, n_bytes)
+    return ExportResult(root, len(logs), cat.n_frames, fps, features, cat.video_info is not None, n_bytes)

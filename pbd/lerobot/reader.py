@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 import numpy as np
 import pyarrow as pa
@@ -55,13 +56,14 @@ class EpisodeVideo(NamedTuple):
     """Other episodes' frames are in the same file (cut it, do not copy it)."""
 
 
-class LeRobotEpisode(NamedTuple):
+@dataclass(frozen=True)
+class LeRobotEpisode:
     """One episode read back: its index, the log, its primitive sequence (if exported with one), its videos."""
 
     index: int
     log: DemoLog
     primitives: PrimitiveSequence | None
-    videos: dict[str, EpisodeVideo] = {}  # noqa: RUF012 (a NamedTuple default, never mutated)
+    videos: dict[str, EpisodeVideo] = field(default_factory=dict)
 
 
 def _fail(msg: str) -> LogFormatError:
@@ -193,6 +195,129 @@ def _channel_key(key: str) -> str:
     return key.replace("/", "_")
 
 
+class _Dataset(NamedTuple):
+    """What every episode of a dataset is read with: its metadata, the tactile feature, the layouts."""
+
+    root: Path
+    info: dict[str, Any]
+    key: str
+    """The tactile feature."""
+    shape: tuple[int, ...]
+    """Its shape per frame (a vector ``(N,)`` or a grid ``(H, W)``)."""
+    fps: float
+    pbd_episodes: dict[int, dict[str, Any]]
+    """Episode index -> its entry of ``meta/pbd.json`` (empty for a dataset pbd did not write)."""
+    subtask_names: dict[int, str] | None
+    label_names: dict[int, str] | None
+    user_layout: SensorLayout | None
+    base_layout: SensorLayout
+    extra: list[str]
+    """Other numeric features of a third-party dataset: read as channels."""
+    wanted: list[str]
+    """The data columns to read besides episode_index, frame_index and timestamp."""
+
+    @property
+    def feature(self) -> dict[str, Any]:
+        """The tactile feature's declaration in ``meta/info.json``."""
+        return cast(dict[str, Any], self.info["features"][self.key])
+
+
+def _pbd_episodes(root: Path, pbd_meta: dict[str, Any] | None) -> dict[int, dict[str, Any]]:
+    """Episode index -> its entry of ``meta/pbd.json``."""
+    out: dict[int, dict[str, Any]] = {}
+    for i, e in enumerate(pbd_meta["episodes"] if pbd_meta is not None else []):
+        if not isinstance(e, dict) or not isinstance(e.get("episode_index"), int):
+            raise _fail(f"{root / PBD_META_PATH}: episodes[{i}] must be an object with an integer episode_index")
+        out[e["episode_index"]] = e
+    return out
+
+
+def _open_dataset(root: Path, layout: SensorLayout | None, feature: str | None) -> _Dataset:
+    """Read and check the dataset's metadata; pick its tactile feature and layout."""
+    info = read_info(root)
+    pbd_meta = _read_pbd_meta(root)
+    if layout is None and pbd_meta is None:
+        raise LayoutError(
+            f"{root}: the dataset has no pbd layout ({PBD_META_PATH}); "
+            "pass --layout L.json saying where its sensors are"
+        )
+    key = _pick_feature(info, feature, pbd_meta, root / INFO_PATH)
+    features = info["features"]
+    ft = features[key]
+    if ft.get("dtype") not in NUMERIC_DTYPES:
+        raise _fail(f"{root / INFO_PATH}: feature {key!r} has dtype {ft.get('dtype')!r}; expected numbers")
+    shape = tuple(int(n) for n in ft["shape"])
+    own = pbd_meta is not None
+    pbd_eps = _pbd_episodes(root, pbd_meta)
+    label_names = read_name_table(root / LABELS_PATH, "label") if "label_index" in features else None
+    subtask_names = read_name_table(root / SUBTASKS_PATH, "subtask") if "subtask_index" in features and own else None
+    base_layout = layout
+    if base_layout is None:
+        assert pbd_meta is not None
+        base_layout = SensorLayout.from_dict(pbd_meta.get("layout"), where=f"{root / PBD_META_PATH}: layout")
+    skip = set(DEFAULT_FEATURES) | {key, *_PBD_COLUMNS}
+    extra = [] if own else [k for k, f in features.items() if k not in skip and f.get("dtype") in NUMERIC_DTYPES]
+    wanted = [key, *[c for c in _PBD_COLUMNS if c in features], *extra]
+    fps = float(info["fps"])
+    return _Dataset(
+        root, info, key, shape, fps, pbd_eps, subtask_names, label_names, layout, base_layout, extra, wanted
+    )
+
+
+def _video_refs(rows: list[dict[str, Any]]) -> dict[tuple[str, Any, Any], int]:
+    """(video key, chunk, file) -> how many episodes have frames in that video file."""
+    refs: dict[tuple[str, Any, Any], int] = {}
+    for r in rows:
+        for c in r:
+            if c.startswith("videos/") and c.endswith("/chunk_index"):
+                k = c[len("videos/") : -len("/chunk_index")]
+                ref = (k, r[c], r.get(f"videos/{k}/file_index"))
+                refs[ref] = refs.get(ref, 0) + 1
+    return refs
+
+
+def _rows_by_file(root: Path, rows: list[dict[str, Any]]) -> dict[tuple[int, int], list[dict[str, Any]]]:
+    """The episode rows grouped by their data file (chunk, file), each row's columns checked."""
+    by_file: dict[tuple[int, int], list[dict[str, Any]]] = {}
+    for r in rows:
+        for c in _EPISODE_COLUMNS:
+            if not isinstance(r[c], int):
+                raise _fail(f"{root / 'meta/episodes'}: episode row {r.get('episode_index')!r}: {c} is {r[c]!r}")
+        by_file.setdefault((r["data/chunk_index"], r["data/file_index"]), []).append(r)
+    return by_file
+
+
+def _read_data_file(ds: _Dataset, chunk: int, file: int, rows: list[dict[str, Any]]) -> list[LeRobotEpisode]:
+    """The episodes of ``rows`` (meta/episodes) from their data file ``chunk``, ``file``."""
+    path = _data_file(ds.root, ds.info, chunk, file)
+    if not path.is_file():
+        raise _fail(f"{path}: no such file (episode {rows[0]['episode_index']}'s data, from meta/episodes)")
+    try:
+        names = pq.read_schema(path).names
+    except (OSError, pa.ArrowException) as exc:
+        raise _fail(f"{path}: not a readable Parquet file ({exc})") from None
+    need = ["episode_index", "frame_index", "timestamp", *ds.wanted]
+    missing = [c for c in need if c not in names]
+    if missing:
+        raise _fail(f"{path}: missing column(s) {missing} declared in {INFO_PATH} features")
+    try:
+        table = pq.read_table(path, columns=need)
+    except (OSError, pa.ArrowException) as exc:
+        raise _fail(f"{path}: cannot read columns {need} ({exc})") from None
+    ep_col = from_arrow(table.column("episode_index"), (), f"{path}: column 'episode_index'")
+    frame_col = from_arrow(table.column("frame_index"), (), f"{path}: column 'frame_index'")
+    column = _FileColumns(path, table)
+    out = []
+    for r in rows:
+        ep = r["episode_index"]
+        idx = np.flatnonzero(ep_col == ep)
+        if idx.size != r["length"]:
+            raise _fail(f"{path}: episode {ep} has {idx.size} frames, meta/episodes says length {r['length']}")
+        idx = idx[np.argsort(frame_col[idx], kind="stable")]
+        out.append(_episode(ds, path, column, idx, r))
+    return out
+
+
 def read_lerobot(
     root: str | os.PathLike[str],
     *,
@@ -212,6 +337,11 @@ def read_lerobot(
         Key of the tactile feature (default: pbd's, else the only numeric ``observation.*``
         feature other than ``observation.state``).
 
+    Returns
+    -------
+    list of LeRobotEpisode
+        In episode order.
+
     Raises
     ------
     LogFormatError
@@ -221,114 +351,21 @@ def read_lerobot(
         The layout cannot be mapped onto the feature.
     """
     root = Path(root)
-    info = read_info(root)
-    pbd_meta = _read_pbd_meta(root)
-    if layout is None and pbd_meta is None:
-        raise LayoutError(
-            f"{root}: the dataset has no pbd layout ({PBD_META_PATH}); "
-            "pass --layout L.json saying where its sensors are"
-        )
-    key = _pick_feature(info, feature, pbd_meta, root / INFO_PATH)
-    ft = info["features"][key]
-    if ft.get("dtype") not in NUMERIC_DTYPES:
-        raise _fail(f"{root / INFO_PATH}: feature {key!r} has dtype {ft.get('dtype')!r}; expected numbers")
-    shape = tuple(int(n) for n in ft["shape"])
-    fps = float(info["fps"])
-    features = info["features"]
-    own = pbd_meta is not None
-    pbd_eps: dict[int, dict[str, Any]] = {}
-    if own:
-        assert pbd_meta is not None
-        for i, e in enumerate(pbd_meta["episodes"]):
-            if not isinstance(e, dict) or not isinstance(e.get("episode_index"), int):
-                raise _fail(f"{root / PBD_META_PATH}: episodes[{i}] must be an object with an integer episode_index")
-            pbd_eps[e["episode_index"]] = e
-    subtask_names = label_names = None
-    if "label_index" in features:
-        label_names = read_name_table(root / LABELS_PATH, "label")
-    if "subtask_index" in features and own:
-        subtask_names = read_name_table(root / SUBTASKS_PATH, "subtask")
-    base_layout = layout
-    if base_layout is None:
-        assert pbd_meta is not None
-        base_layout = SensorLayout.from_dict(pbd_meta.get("layout"), where=f"{root / PBD_META_PATH}: layout")
-    skip = set(DEFAULT_FEATURES) | {key, *_PBD_COLUMNS}
-    extra = [] if own else [k for k, f in features.items() if k not in skip and f.get("dtype") in NUMERIC_DTYPES]
-    wanted = [key, *[c for c in _PBD_COLUMNS if c in features], *extra]
-
-    episodes = _read_episodes(root)
-    rows = episodes.to_pylist()
-    refs: dict[tuple[str, Any, Any], int] = {}
-    for r in rows:
-        for c in r:
-            if c.startswith("videos/") and c.endswith("/chunk_index"):
-                k = c[len("videos/") : -len("/chunk_index")]
-                ref = (k, r[c], r.get(f"videos/{k}/file_index"))
-                refs[ref] = refs.get(ref, 0) + 1
-    by_ep = {}
-    for r in rows:
-        r["_video_refs"] = refs
-        by_ep[r["episode_index"]] = r
-    by_file: dict[tuple[int, int], list[dict[str, Any]]] = {}
-    for r in rows:
-        for c in _EPISODE_COLUMNS:
-            if not isinstance(r[c], int):
-                raise _fail(f"{root / 'meta/episodes'}: episode row {r.get('episode_index')!r}: {c} is {r[c]!r}")
-        by_file.setdefault((r["data/chunk_index"], r["data/file_index"]), []).append(r)
-
+    ds = _open_dataset(root, layout, feature)
+    rows = _read_episodes(root).to_pylist()
+    refs = _video_refs(rows)
+    by_ep = {r["episode_index"]: r for r in rows}
     out: list[LeRobotEpisode] = []
-    for (chunk, file), eps in sorted(by_file.items()):
-        path = _data_file(root, info, chunk, file)
-        if not path.is_file():
-            raise _fail(f"{path}: no such file (episode {eps[0]['episode_index']}'s data, from meta/episodes)")
-        try:
-            names = pq.read_schema(path).names
-        except (OSError, pa.ArrowException) as exc:
-            raise _fail(f"{path}: not a readable Parquet file ({exc})") from None
-        need = ["episode_index", "frame_index", "timestamp", *wanted]
-        missing = [c for c in need if c not in names]
-        if missing:
-            raise _fail(f"{path}: missing column(s) {missing} declared in {INFO_PATH} features")
-        try:
-            table = pq.read_table(path, columns=need)
-        except (OSError, pa.ArrowException) as exc:
-            raise _fail(f"{path}: cannot read columns {need} ({exc})") from None
-        ep_col = from_arrow(table.column("episode_index"), (), f"{path}: column 'episode_index'")
-        frame_col = from_arrow(table.column("frame_index"), (), f"{path}: column 'frame_index'")
-        column = _FileColumns(path, table)
-
-        for r in eps:
-            ep = r["episode_index"]
-            idx = np.flatnonzero(ep_col == ep)
-            if idx.size != r["length"]:
-                raise _fail(f"{path}: episode {ep} has {idx.size} frames, meta/episodes says length {r['length']}")
-            idx = idx[np.argsort(frame_col[idx], kind="stable")]
-            out.append(
-                _episode(
-                    root,
-                    path,
-                    info,
-                    key,
-                    shape,
-                    ft,
-                    column,
-                    idx,
-                    r,
-                    pbd_eps.get(ep),
-                    layout,
-                    base_layout,
-                    subtask_names,
-                    label_names,
-                    extra,
-                    fps,
-                )
-            )
-    out = [e._replace(videos=_videos(root, info, by_ep[e.index])) for e in out]
+    for (chunk, file), eps in sorted(_rows_by_file(root, rows).items()):
+        out += _read_data_file(ds, chunk, file, eps)
+    out = [replace(e, videos=_videos(root, ds.info, by_ep[e.index], refs)) for e in out]
     out.sort(key=lambda e: e.index)
     return out
 
 
-def _videos(root: Path, info: dict[str, Any], row: dict[str, Any]) -> dict[str, EpisodeVideo]:
+def _videos(
+    root: Path, info: dict[str, Any], row: dict[str, Any], refs: dict[tuple[str, Any, Any], int]
+) -> dict[str, EpisodeVideo]:
     """The episode's video features whose file exists (a missing or malformed entry is skipped)."""
     out: dict[str, EpisodeVideo] = {}
     template = info.get("video_path")
@@ -347,76 +384,93 @@ def _videos(root: Path, info: dict[str, Any], row: dict[str, Any]) -> dict[str, 
         path = root / rel
         if rel.startswith("/") or ".." in Path(rel).parts or not path.is_file():
             continue
-        shared = row["_video_refs"].get((key, vals[0], vals[1]), 1) > 1
-        out[key] = EpisodeVideo(path, float(vals[2]), float(vals[3]), shared)
+        shared = refs.get((key, vals[0], vals[1]), 1) > 1
+        start, end = cast(float, vals[2]), cast(float, vals[3])
+        out[key] = EpisodeVideo(path, float(start), float(end), shared)
     return out
 
 
-def _episode(
-    root: Path,
-    path: Path,
-    info: dict[str, Any],
-    key: str,
-    shape: tuple[int, ...],
-    ft: dict[str, Any],
-    column: _FileColumns,
-    idx: NDArray[np.intp],
-    row: dict[str, Any],
-    entry: dict[str, Any] | None,
-    user_layout: SensorLayout | None,
-    base_layout: SensorLayout,
-    subtask_names: dict[int, str] | None,
-    label_names: dict[int, str] | None,
-    extra: list[str],
-    fps: float,
-) -> LeRobotEpisode:
-    ep = int(row["episode_index"])
-    where = f"{path}: episode {ep}"
-    lay = base_layout
-    if user_layout is None and entry is not None and entry.get("layout") is not None:
-        lay = SensorLayout.from_dict(entry["layout"], where=f"{root / PBD_META_PATH}: episode {ep} layout")
-    cells = grid_sensor_cells(lay, shape, ft.get("names"), where=f"{root / INFO_PATH}: feature {key!r}")
-    values = column(key, shape)[idx].reshape(len(idx), -1)
-    readings = values[:, cells].astype(np.float64)
-    if TIME_KEY in info["features"]:
-        time = column(TIME_KEY, ()).astype(np.float64)[idx]
-    else:
-        time = column("timestamp", ()).astype(np.float64)[idx]
-    labels = None
-    if label_names is not None and (entry is None or entry.get("has_labels", True)):
-        li = column("label_index", ())[idx]
-        table = {**label_names, -1: ""}
-        unknown = sorted(set(np.unique(li).tolist()) - set(table))
-        if unknown:
-            raise _fail(f"{path}: column 'label_index' holds {unknown[0]}, not in {root / LABELS_PATH}")
-        uniq, inv = np.unique(li, return_inverse=True)
-        labels = np.array([table[int(u)] for u in uniq])[inv]
+def _labels(ds: _Dataset, path: Path, li: NDArray[Any]) -> NDArray[np.str_]:
+    """Label names of the frames' ``label_index`` values ``li`` (-1: no label)."""
+    assert ds.label_names is not None
+    table = {**ds.label_names, -1: ""}
+    unknown = sorted(set(np.unique(li).tolist()) - set(table))
+    if unknown:
+        raise _fail(f"{path}: column 'label_index' holds {unknown[0]}, not in {ds.root / LABELS_PATH}")
+    uniq, inv = np.unique(li, return_inverse=True)
+    return np.array([table[int(u)] for u in uniq])[inv]
+
+
+class _EpisodeParts(NamedTuple):
+    """An episode's meta, channels (with their own times) and primitive sequence."""
+
+    meta: dict[str, Any]
+    channels: dict[str, NDArray[Any]]
+    channel_time: dict[str, NDArray[np.float64]]
+    primitives: PrimitiveSequence | None
+
+
+def _pbd_parts(ds: _Dataset, ep: int, entry: dict[str, Any], time: NDArray[np.float64]) -> _EpisodeParts:
+    """What pbd stored of episode ``ep`` in ``meta/pbd.json`` (and the channel files it names)."""
+    here = f"{ds.root / PBD_META_PATH}: episode {ep}"
+    meta = entry.get("meta")
+    if not isinstance(meta, dict):
+        raise _fail(f"{here}: 'meta' must be an object")
+    channels, ctime = read_channels(ds.root, entry.get("channels") or {}, time, here)
     primitives = None
+    if entry.get("primitives") is not None:
+        try:
+            primitives = PrimitiveSequence.from_dict(entry["primitives"], where=here)
+        except ModelFormatError as exc:
+            raise _fail(str(exc)) from None
+    return _EpisodeParts(meta, channels, ctime, primitives)
+
+
+def _foreign_parts(
+    ds: _Dataset, row: dict[str, Any], column: _FileColumns, idx: NDArray[np.intp], device: str
+) -> _EpisodeParts:
+    """A third-party episode's meta (from its tasks) and its other numeric features as channels."""
+    raw = row.get("tasks") or []
+    tasks = [raw] if isinstance(raw, str) else [t for t in raw if isinstance(t, str)]
+    meta = {"device": device, "task": "; ".join(tasks), "source": f"lerobot:{ds.root}", "rate": ds.fps}
     channels: dict[str, NDArray[Any]] = {}
-    ctime: dict[str, NDArray[np.float64]] = {}
-    if entry is not None:
-        meta = entry.get("meta")
-        if not isinstance(meta, dict):
-            raise _fail(f"{root / PBD_META_PATH}: episode {ep}: 'meta' must be an object")
-        here = f"{root / PBD_META_PATH}: episode {ep}"
-        channels, ctime = read_channels(root, entry.get("channels") or {}, time, here)
-        if entry.get("primitives") is not None:
-            try:
-                primitives = PrimitiveSequence.from_dict(entry["primitives"], where=here)
-            except ModelFormatError as exc:
-                raise _fail(str(exc)) from None
-    else:
-        raw = row.get("tasks") or []
-        tasks = [raw] if isinstance(raw, str) else [t for t in raw if isinstance(t, str)]
-        meta = {"device": lay.name, "task": "; ".join(tasks), "source": f"lerobot:{root}", "rate": fps}
-        for name in extra:
-            fshape = tuple(int(n) for n in info["features"][name]["shape"])
-            vals = column(name, fshape)[idx]
-            channels[_channel_key(name)] = vals.reshape(len(idx)) if fshape == (1,) else vals
-        if subtask_names is None and "subtask_index" in info["features"]:
-            channels["subtask_index"] = column("subtask_index", ())[idx]
-    log = DemoLog(
-        time=time, readings=readings, layout=lay, labels=labels, meta=meta, channels=channels, channel_time=ctime
+    for name in ds.extra:
+        fshape = tuple(int(n) for n in ds.info["features"][name]["shape"])
+        vals = column(name, fshape)[idx]
+        channels[_channel_key(name)] = vals.reshape(len(idx)) if fshape == (1,) else vals
+    if ds.subtask_names is None and "subtask_index" in ds.info["features"]:
+        channels["subtask_index"] = column("subtask_index", ())[idx]
+    return _EpisodeParts(meta, channels, {}, None)
+
+
+def _episode(
+    ds: _Dataset, path: Path, column: _FileColumns, idx: NDArray[np.intp], row: dict[str, Any]
+) -> LeRobotEpisode:
+    """Episode ``row`` from the frames ``idx`` (in frame order) of its data file ``path``, validated."""
+    ep = int(row["episode_index"])
+    entry = ds.pbd_episodes.get(ep)
+    lay = ds.base_layout
+    if ds.user_layout is None and entry is not None and entry.get("layout") is not None:
+        lay = SensorLayout.from_dict(entry["layout"], where=f"{ds.root / PBD_META_PATH}: episode {ep} layout")
+    cells = grid_sensor_cells(
+        lay, ds.shape, ds.feature.get("names"), where=f"{ds.root / INFO_PATH}: feature {ds.key!r}"
     )
-    log.validate(where=f"{where}, feature {key!r}")
-    return LeRobotEpisode(ep, log, primitives)
+    values = column(ds.key, ds.shape)[idx].reshape(len(idx), -1)
+    readings = values[:, cells].astype(np.float64)
+    time_key = TIME_KEY if TIME_KEY in ds.info["features"] else "timestamp"
+    time = column(time_key, ()).astype(np.float64)[idx]
+    labels = None
+    if ds.label_names is not None and (entry is None or entry.get("has_labels", True)):
+        labels = _labels(ds, path, column("label_index", ())[idx])
+    parts = _pbd_parts(ds, ep, entry, time) if entry is not None else _foreign_parts(ds, row, column, idx, lay.name)
+    log = DemoLog(
+        time=time,
+        readings=readings,
+        layout=lay,
+        labels=labels,
+        meta=parts.meta,
+        channels=parts.channels,
+        channel_time=parts.channel_time,
+    )
+    log.validate(where=f"{path}: episode {ep}, feature {ds.key!r}")
+    return LeRobotEpisode(ep, log, parts.primitives)
