@@ -22,7 +22,7 @@ from __future__ import annotations
 import csv
 import os
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Container, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -168,27 +168,114 @@ def import_csv(
     p = Path(path)
     where = str(p)
     lay = _layout_of(layout)
+    _check_reserved_names(lay)
+    content = _content_lines(p, where)
+    head = _parse_header(content[0], lay, label, where)
+    body_lines = [ln for _, ln in content[1:]]
+    line_no = np.array([ln for ln, _ in content[1:]], dtype=np.int64)
+    if not body_lines:
+        raise LogFormatError(f"{where}: has a header but no data rows; expected one row per frame")
+    columns = head.columns
+    num_cols = [head.time_col, *(columns[n] for n in lay.names)]
+    body = _parse_body(
+        body_lines,
+        line_no,
+        head.delim,
+        head.n_columns,
+        head.trailing,
+        num_cols,
+        head.label_col,
+        where,
+        head.line,
+        [head.names[j] for j in num_cols],
+    )
+    time = body.values[:, 0] * head.time_scale
+    readings = body.values[:, 1:]
+    dt = _check_rows(time, readings, body, line_no, lay, where)
+    labels = _frame_labels(head, body, label, line_no, time.shape, where)
+    meta: dict[str, Any] = {
+        "device": lay.name,
+        "task": task,
+        "subject": subject,
+        "source": where,
+        "rate": float(1.0 / np.median(dt)) if dt.size else None,
+    }
+    log = DemoLog(time=time, readings=readings, layout=lay, labels=labels, meta=meta)
+    try:
+        log.validate(where=where)
+    except LogFormatError as err:
+        raise remap_frame_error(err, where, line_no) from None
+    return log
+
+
+def _check_reserved_names(lay: SensorLayout) -> None:
+    """Refuse a layout whose sensor names clash with the CSV's time / label columns."""
     reserved = [n for n in lay.names if n.lower() in TIME_COLUMNS or n.lower() == LABEL_COLUMN]
     if reserved:
         raise LayoutError(
             f"layout {shorten(lay.name)}: sensor name(s) {', '.join(map(repr, reserved))} clash with the CSV's "
             f"time / label columns ({', '.join(TIME_COLUMNS)}, {LABEL_COLUMN}); rename those sensors"
         )
+
+
+def _content_lines(p: Path, where: str) -> list[tuple[int, str]]:
+    """The file's (line number, text) lines that are neither blank nor ``#`` comments; at least one."""
     text = _read_text(p)
     lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
     content = [(i + 1, ln) for i, ln in enumerate(lines) if ln.strip() and not ln.lstrip().startswith("#")]
     if not content:
         raise LogFormatError(f"{where}: empty file; expected a header 'time,<sensor names>' and one row per frame")
-    header_line, header_text = content[0]
+    return content
+
+
+@dataclass
+class _Header:
+    """The CSV header: separator, column names and which column holds what."""
+
+    line: int
+    """Its line number in the file."""
+    text: str
+    delim: str
+    names: list[str]
+    """Column names (without the empty one of a trailing separator)."""
+    trailing: bool
+    """Lines end with a separator (an empty last cell)."""
+    time_col: int
+    time_scale: float
+    """Factor from the time column's unit to seconds."""
+    label_col: int | None
+
+    @property
+    def n_columns(self) -> int:
+        """Number of columns."""
+        return len(self.names)
+
+    @property
+    def sensor_cols(self) -> list[int]:
+        """Columns that are neither the time nor the label."""
+        return [j for j in range(self.n_columns) if j != self.time_col and j != self.label_col]
+
+    @property
+    def columns(self) -> dict[str, int]:
+        """Sensor name -> its column."""
+        return {self.names[j]: j for j in self.sensor_cols}
+
+
+def _special_column(names: list[str], accepted: Container[str], layout_names: set[str]) -> list[int]:
+    """Columns whose name (any case) is ``in accepted`` and is not a sensor of the layout."""
+    return [j for j, h in enumerate(names) if h.lower() in accepted and h not in layout_names]
+
+
+def _parse_header(first: tuple[int, str], lay: SensorLayout, label: str | None, where: str) -> _Header:
+    """Read the header line: the time and label columns, one column per sensor of ``lay`` by name."""
+    header_line, header_text = first
     delim = _delimiter(header_text)
-    header = _split_csv([header_text], delim, where, header_line)[0]
-    trailing = len(header) > 1 and header[-1] == ""
+    names = _split_csv([header_text], delim, where, header_line)[0]
+    trailing = len(names) > 1 and names[-1] == ""
     if trailing:
-        header = header[:-1]
-    ncol = len(header)
-    # ---------------------------------------------------------------- header
+        names = names[:-1]
     layout_names = set(lay.names)
-    time_cols = [j for j, h in enumerate(header) if h.lower() in TIME_COLUMNS and h not in layout_names]
+    time_cols = _special_column(names, TIME_COLUMNS, layout_names)
     if not time_cols:
         raise LogFormatError(
             f"{where}:{header_line}: no 'time' column in the header {shorten(header_text.strip()[:80])}; "
@@ -197,9 +284,7 @@ def import_csv(
         )
     if len(time_cols) > 1:
         raise LogFormatError(f"{where}:{header_line}: {len(time_cols)} time columns; give exactly one")
-    jt = time_cols[0]
-    t_scale = TIME_COLUMNS[header[jt].lower()]
-    label_cols = [j for j, h in enumerate(header) if h.lower() == LABEL_COLUMN and h not in layout_names]
+    label_cols = _special_column(names, (LABEL_COLUMN,), layout_names)
     if len(label_cols) > 1:
         raise LogFormatError(f"{where}:{header_line}: {len(label_cols)} label columns; give at most one")
     jl = label_cols[0] if label_cols else None
@@ -208,35 +293,43 @@ def import_csv(
             f"{where}:{header_line}: the file has a 'label' column and a label {shorten(label)} was given; "
             "use one of them"
         )
-    sensor_cols = [j for j in range(ncol) if j != jt and j != jl]
-    names = [header[j] for j in sensor_cols]
+    jt = time_cols[0]
+    head = _Header(header_line, header_text, delim, names, trailing, jt, TIME_COLUMNS[names[jt].lower()], jl)
+    _check_sensor_columns(head, lay, where)
+    return head
+
+
+def _check_sensor_columns(head: _Header, lay: SensorLayout, where: str) -> None:
+    """Every sensor column has a name, once, and the names are exactly the layout's sensors."""
     seen: dict[str, int] = {}
-    for j in sensor_cols:
-        h = header[j]
+    for j in head.sensor_cols:
+        h = head.names[j]
         if h == "":
-            raise LogFormatError(f"{where}:{header_line}: column {j + 1} has an empty name")
+            raise LogFormatError(f"{where}:{head.line}: column {j + 1} has an empty name")
         if h in seen:
             raise LogFormatError(
-                f"{where}:{header_line}: column name {shorten(h)} appears twice (columns {seen[h] + 1} and {j + 1})"
+                f"{where}:{head.line}: column name {shorten(h)} appears twice (columns {seen[h] + 1} and {j + 1})"
             )
         seen[h] = j
+    layout_names = set(lay.names)
     missing = [n for n in lay.names if n not in seen]
-    extra = [n for n in names if n not in layout_names]
+    extra = [head.names[j] for j in head.sensor_cols if head.names[j] not in layout_names]
     if missing or extra:
         raise _column_error(where, lay, missing, extra)
-    # ---------------------------------------------------------------- rows
-    body_lines = [ln for _, ln in content[1:]]
-    line_no = np.array([ln for ln, _ in content[1:]], dtype=np.int64)
-    if not body_lines:
-        raise LogFormatError(f"{where}: has a header but no data rows; expected one row per frame")
-    num_cols = [jt, *(seen[n] for n in lay.names)]
-    body = _parse_body(
-        body_lines, line_no, delim, ncol, trailing, num_cols, jl, where, header_line, [header[j] for j in num_cols]
-    )
-    values = body.values
-    time = values[:, 0] * t_scale
-    readings = values[:, 1:]
-    # row-level checks with line numbers (validate() below is the safety net, remapped to lines)
+
+
+def _check_rows(
+    time: NDArray[np.float64],
+    readings: NDArray[np.float64],
+    body: _Body,
+    line_no: NDArray[np.int64],
+    lay: SensorLayout,
+    where: str,
+) -> NDArray[np.float64]:
+    """Finite, strictly increasing times and finite readings, errors naming the line; the periods (T-1,) [s].
+
+    :meth:`DemoLog.validate` is the safety net after these, its errors remapped to lines.
+    """
     bad = np.flatnonzero(~np.isfinite(time))
     if bad.size:
         raise LogFormatError(
@@ -258,31 +351,31 @@ def import_csv(
             f"{where}:{line_no[k]}: sensor {shorten(lay.names[j])}: reading is {shorten(body.text(k, j + 1))}; "
             "readings must be finite numbers"
         )
-    labels: NDArray[np.str_] | None = None
-    if jl is not None:
+    return dt
+
+
+def _frame_labels(
+    head: _Header,
+    body: _Body,
+    label: str | None,
+    line_no: NDArray[np.int64],
+    shape: tuple[int, ...],
+    where: str,
+) -> NDArray[np.str_] | None:
+    """The frames' labels: the label column (none empty), else ``label`` on every frame, else None."""
+    if head.label_col is not None:
         labels = np.array(body.labels, dtype=np.str_)
         empty = np.flatnonzero(labels == "")
         if empty.size:
             raise LogFormatError(
                 f"{where}:{line_no[empty[0]]}: empty label; label every row or drop the 'label' column"
             )
-    elif label is not None:
+        return labels
+    if label is not None:
         if not str(label).strip():
             raise LogFormatError(f"{where}: the label given is empty")
-        labels = np.full(time.shape, str(label).strip())
-    meta: dict[str, Any] = {
-        "device": lay.name,
-        "task": task,
-        "subject": subject,
-        "source": where,
-        "rate": float(1.0 / np.median(dt)) if dt.size else None,
-    }
-    log = DemoLog(time=time, readings=readings, layout=lay, labels=labels, meta=meta)
-    try:
-        log.validate(where=where)
-    except LogFormatError as err:
-        raise remap_frame_error(err, where, line_no) from None
-    return log
+        return np.full(shape, str(label).strip())
+    return None
 
 
 def _split_csv(lines: list[str], delim: str, where: str, first_line: int) -> list[list[str]]:
