@@ -36,7 +36,7 @@ import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -354,40 +354,12 @@ def import_tekscan(path: str | os.PathLike[str], *, allow_truncated: bool = Fals
     where = str(p)
     lines = _read_lines(p)
     header, line_of, data_line = _parse_header(lines, where)
-    rows = _header_int(header, "ROWS", where, line_of)
-    cols = _header_int(header, "COLS", where, line_of)
-    for key in ("ROW_SPACING", "COL_SPACING"):
-        if key not in header:
-            raise LogFormatError(f"{where}: header has no {key} line (sensel pitch, e.g. '{key} 5.08 mm')")
-    row_sp = _quantity(header, "ROW_SPACING", LENGTH_UNITS, where, line_of)
-    col_sp = _quantity(header, "COL_SPACING", LENGTH_UNITS, where, line_of)
-    if "SENSEL_AREA" in header:
-        area = _quantity(header, "SENSEL_AREA", _AREA_UNITS, where, line_of)
-    else:
-        area = row_sp * col_sp
-    reading_units, factor, saturation, calibration = _units(header, where, line_of, area)
-    spf: float | None = None
-    if "SECONDS_PER_FRAME" in header:
-        try:
-            spf = float(header["SECONDS_PER_FRAME"].split()[0])
-        except (ValueError, IndexError):
-            raise LogFormatError(
-                f"{where}:{line_of['SECONDS_PER_FRAME']}: SECONDS_PER_FRAME {shorten(header['SECONDS_PER_FRAME'])} "
-                "is not a number"
-            ) from None
-        if not (math.isfinite(spf) and spf > 0):
-            raise LogFormatError(f"{where}:{line_of['SECONDS_PER_FRAME']}: SECONDS_PER_FRAME must be > 0, got {spf}")
-
-    fr, ended = _read_frames(lines, data_line + 1, rows, cols, where, allow_truncated)
-
-    expected: int | None = None
-    start_frame = end_frame = None
-    try:
-        start_frame = int(header["START_FRAME"].split()[0])
-        end_frame = int(header["END_FRAME"].split()[0])
-        expected = end_frame - start_frame + 1
-    except (KeyError, ValueError, IndexError):
-        pass
+    grid = _grid_geometry(header, where, line_of)
+    reading_units, factor, saturation, calibration = _units(header, where, line_of, grid.sensel_area)
+    spf = _seconds_per_frame(header, where, line_of)
+    fr, ended = _read_frames(lines, data_line + 1, grid.rows, grid.cols, where, allow_truncated)
+    start_frame, end_frame = _header_frame_range(header)
+    expected = end_frame - start_frame + 1 if start_frame is not None and end_frame is not None else None
     if expected is not None and len(fr.numbers) < expected and not allow_truncated:
         raise LogFormatError(
             f"{where}:{_n_lines(lines)}: file cut short: {len(fr.numbers)} frames, but the header says frames "
@@ -398,44 +370,10 @@ def import_tekscan(path: str | os.PathLike[str], *, allow_truncated: bool = Fals
         raise LogFormatError(f"{where}: no complete frame after the ASCII_DATA line (line {data_line + 1})")
     dropped = (expected - len(fr.numbers)) if expected is not None else len(fr.dropped)
     dropped = max(dropped, len(fr.dropped))
-
-    grids = np.stack(fr.grids)  # (T, rows, cols)
-    masks = np.stack(fr.masks)
-    in_map = ~masks.all(axis=0)  # (rows, cols): inside the map in at least one frame
-    rr, cc = np.nonzero(in_map)
-    if rr.size == 0:
-        raise LogFormatError(f"{where}: every cell of every frame is B (outside the sensor map); no sensors")
-    b_zeroed = int((masks & in_map).sum())
+    rr, cc, grids, b_zeroed = _in_map_cells(fr, where)
     readings = grids[:, rr, cc] * factor  # B cells already read 0
-
-    if all(t is not None for t in fr.times):
-        time = np.array(fr.times, dtype=np.float64)
-    elif spf is not None:
-        ref = start_frame if start_frame is not None else fr.numbers[0]
-        time = (np.array(fr.numbers, dtype=np.float64) - ref) * spf
-    else:
-        raise LogFormatError(
-            f"{where}: no SECONDS_PER_FRAME in the header and no times on the frame lines; cannot time the frames"
-        )
-
-    positions = np.column_stack([cc * col_sp, -rr * row_sp, np.zeros(rr.size)])
-    sensor_type = header.get("SENSOR_TYPE", "grid").split()[0] if header.get("SENSOR_TYPE") else "grid"
-    if len(sensor_type) > 64:
-        raise LogFormatError(
-            f"{where}:{line_of.get('SENSOR_TYPE', 0)}: SENSOR_TYPE {shorten(sensor_type)} is {len(sensor_type)} "
-            "characters; expected a sensor model name (at most 64)"
-        )
-    layout = SensorLayout(
-        name=f"tekscan-{sensor_type.lower()}",
-        names=tuple(f"r{r:02d}c{c:02d}" for r, c in zip(rr.tolist(), cc.tolist(), strict=True)),
-        positions=positions,
-        normals=np.tile([0.0, 0.0, 1.0], (rr.size, 1)),
-        regions=(),
-        reading_units=reading_units,
-        saturation=saturation,
-        torque_origin=positions.mean(axis=0),
-        calibration=calibration,
-    )
+    time = _frame_times(fr, spf, start_frame, where)
+    layout = _grid_layout(header, line_of, grid, rr, cc, where, reading_units, saturation, calibration)
     rate = 1.0 / spf if spf is not None else (float(1.0 / np.median(np.diff(time))) if time.size > 1 else None)
     meta: dict[str, Any] = {
         "device": layout.name,
@@ -445,7 +383,7 @@ def import_tekscan(path: str | os.PathLike[str], *, allow_truncated: bool = Fals
         "rate": rate,
         "original_units": header.get("UNITS", "raw"),
         "tekscan_header": header,
-        "grid": {"rows": rows, "cols": cols, "row_spacing": row_sp, "col_spacing": col_sp, "sensel_area": area},
+        "grid": grid._asdict(),
         "frame_numbers": [fr.numbers[0], fr.numbers[-1]],
         "frames_expected": expected,
         "frames_dropped": int(dropped),
@@ -458,3 +396,114 @@ def import_tekscan(path: str | os.PathLike[str], *, allow_truncated: bool = Fals
     except LogFormatError as err:
         raise remap_frame_error(err, where, np.array(fr.lines, dtype=np.int64), fr.numbers) from None
     return log
+
+
+class _Grid(NamedTuple):
+    """The export's sensel grid: ROWS x COLS cells at ROW_SPACING, COL_SPACING [m], each SENSEL_AREA [m²]."""
+
+    rows: int
+    cols: int
+    row_spacing: float
+    col_spacing: float
+    sensel_area: float
+
+
+def _grid_geometry(header: dict[str, str], where: str, line_of: dict[str, int]) -> _Grid:
+    """The grid of the header (the sensel area defaults to the product of the spacings)."""
+    rows = _header_int(header, "ROWS", where, line_of)
+    cols = _header_int(header, "COLS", where, line_of)
+    for key in ("ROW_SPACING", "COL_SPACING"):
+        if key not in header:
+            raise LogFormatError(f"{where}: header has no {key} line (sensel pitch, e.g. '{key} 5.08 mm')")
+    row_sp = _quantity(header, "ROW_SPACING", LENGTH_UNITS, where, line_of)
+    col_sp = _quantity(header, "COL_SPACING", LENGTH_UNITS, where, line_of)
+    if "SENSEL_AREA" in header:
+        area = _quantity(header, "SENSEL_AREA", _AREA_UNITS, where, line_of)
+    else:
+        area = row_sp * col_sp
+    return _Grid(rows, cols, row_sp, col_sp, area)
+
+
+def _seconds_per_frame(header: dict[str, str], where: str, line_of: dict[str, int]) -> float | None:
+    """The header's SECONDS_PER_FRAME [s] (> 0), or None without one."""
+    if "SECONDS_PER_FRAME" not in header:
+        return None
+    try:
+        spf = float(header["SECONDS_PER_FRAME"].split()[0])
+    except (ValueError, IndexError):
+        raise LogFormatError(
+            f"{where}:{line_of['SECONDS_PER_FRAME']}: SECONDS_PER_FRAME {shorten(header['SECONDS_PER_FRAME'])} "
+            "is not a number"
+        ) from None
+    if not (math.isfinite(spf) and spf > 0):
+        raise LogFormatError(f"{where}:{line_of['SECONDS_PER_FRAME']}: SECONDS_PER_FRAME must be > 0, got {spf}")
+    return spf
+
+
+def _header_frame_range(header: dict[str, str]) -> tuple[int | None, int | None]:
+    """START_FRAME and END_FRAME of the header; None for each one that is missing or not an integer.
+
+    END_FRAME is read only after a valid START_FRAME (as the frame count needs both).
+    """
+    start = end = None
+    try:
+        start = int(header["START_FRAME"].split()[0])
+        end = int(header["END_FRAME"].split()[0])
+    except (KeyError, ValueError, IndexError):
+        pass
+    return start, end
+
+
+def _in_map_cells(fr: _Frames, where: str) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64], int]:
+    """Rows and columns (N,) of the cells inside the map in some frame, the grids (T, rows, cols), B cells zeroed."""
+    grids = np.stack(fr.grids)  # (T, rows, cols)
+    masks = np.stack(fr.masks)
+    in_map = ~masks.all(axis=0)  # (rows, cols): inside the map in at least one frame
+    rr, cc = np.nonzero(in_map)
+    if rr.size == 0:
+        raise LogFormatError(f"{where}: every cell of every frame is B (outside the sensor map); no sensors")
+    return rr, cc, grids, int((masks & in_map).sum())
+
+
+def _frame_times(fr: _Frames, spf: float | None, start_frame: int | None, where: str) -> NDArray[np.float64]:
+    """The frames' times [s]: those of the frame lines, else from the frame numbers and SECONDS_PER_FRAME."""
+    if all(t is not None for t in fr.times):
+        return np.array(fr.times, dtype=np.float64)
+    if spf is not None:
+        ref = start_frame if start_frame is not None else fr.numbers[0]
+        return (np.array(fr.numbers, dtype=np.float64) - ref) * spf
+    raise LogFormatError(
+        f"{where}: no SECONDS_PER_FRAME in the header and no times on the frame lines; cannot time the frames"
+    )
+
+
+def _grid_layout(
+    header: dict[str, str],
+    line_of: dict[str, int],
+    grid: _Grid,
+    rr: NDArray[np.intp],
+    cc: NDArray[np.intp],
+    where: str,
+    reading_units: str,
+    saturation: float | None,
+    calibration: Calibration | None,
+) -> SensorLayout:
+    """One sensor per in-map cell (module docstring), the layout named after the SENSOR_TYPE."""
+    positions = np.column_stack([cc * grid.col_spacing, -rr * grid.row_spacing, np.zeros(rr.size)])
+    sensor_type = header.get("SENSOR_TYPE", "grid").split()[0] if header.get("SENSOR_TYPE") else "grid"
+    if len(sensor_type) > 64:
+        raise LogFormatError(
+            f"{where}:{line_of.get('SENSOR_TYPE', 0)}: SENSOR_TYPE {shorten(sensor_type)} is {len(sensor_type)} "
+            "characters; expected a sensor model name (at most 64)"
+        )
+    return SensorLayout(
+        name=f"tekscan-{sensor_type.lower()}",
+        names=tuple(f"r{r:02d}c{c:02d}" for r, c in zip(rr.tolist(), cc.tolist(), strict=True)),
+        positions=positions,
+        normals=np.tile([0.0, 0.0, 1.0], (rr.size, 1)),
+        regions=(),
+        reading_units=reading_units,
+        saturation=saturation,
+        torque_origin=positions.mean(axis=0),
+        calibration=calibration,
+    )
