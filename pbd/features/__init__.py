@@ -1,5 +1,7 @@
-"""Features of a demo log: the contact force index (Matsuo 2009), tactile activations (Faria) and
-the local rate of change of a force signal.
+"""Features of a demo log.
+
+The contact force index (Matsuo 2009), tactile activations (Faria) and the local rate of change
+of a force signal.
 """
 
 from pbd.features.cfi import (

@@ -1,15 +1,15 @@
-"""Contact force index (CFI), Matsuo et al. 2009, eq. (1)-(8).
+r"""Contact force index (CFI), Matsuo et al. 2009, eq. (1)-(8).
 
 For N contacts with force vectors f_i [N] at positions p_i [m] (torque origin o):
 
 .. math::
 
-    W_f = [f_1 \\dots f_N] \\in R^{3 \\times N}, \\quad
-    W_t = [\\lambda t_1 \\dots \\lambda t_N], \\quad t_i = (p_i - o) \\times f_i, \\quad \\lambda = 1/r   (1)-(3)
+    W_f = [f_1 \dots f_N] \in R^{3 \times N}, \quad
+    W_t = [\lambda t_1 \dots \lambda t_N], \quad t_i = (p_i - o) \times f_i, \quad \lambda = 1/r   (1)-(3)
 
-    W_f = U_f \\Sigma_f V_f^T, \\quad W_t = U_t \\Sigma_t V_t^T                                      (4)-(7)
+    W_f = U_f \Sigma_f V_f^T, \quad W_t = U_t \Sigma_t V_t^T                                      (4)-(7)
 
-    CFI = (\\sigma_{f1}, \\sigma_{f2}, \\sigma_{f3}, \\sigma_{t1}, \\sigma_{t2}, \\sigma_{t3})          (8)
+    CFI = (\sigma_{f1}, \sigma_{f2}, \sigma_{f3}, \sigma_{t1}, \sigma_{t2}, \sigma_{t3})          (8)
 
 with r the largest distance of a contact from the torque origin. The singular values are the
 square roots of the eigenvalues of the 3x3 second moments S_f = W_f W_fᵀ and S_t = W_t W_tᵀ.

@@ -1,4 +1,4 @@
-"""Temporal features: the local rate of change of a (log-compressed) force signal.
+r"""Temporal features: the local rate of change of a (log-compressed) force signal.
 
 The CFI of one frame says how hard and how the hand holds the object, not whether the grip is
 *changing*. Approach and release are ramps (the contact magnitude rises from the noise floor to
@@ -10,7 +10,7 @@ which clusters single frames).
 
 .. math::
 
-    \\dot x_t = f \\, \\frac{\\sum_{j=-h}^{h} j \\, x_{t+j}}{\\sum_{j=-h}^{h} j^2},
+    \dot x_t = f \, \frac{\sum_{j=-h}^{h} j \, x_{t+j}}{\sum_{j=-h}^{h} j^2},
 
 f the frame rate [Hz], the ends padded with the edge value (``scipy.ndimage.correlate1d``,
 vectorised over frames and channels). The window is given in seconds, so the slope is in

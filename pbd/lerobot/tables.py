@@ -1,5 +1,7 @@
-"""The small metadata tables: ``meta/tasks.parquet`` (LeRobot's), ``meta/subtasks.parquet`` and
-``meta/labels.parquet`` (pbd's, same shape).
+"""The small metadata tables of a dataset.
+
+``meta/tasks.parquet`` (LeRobot's), ``meta/subtasks.parquet`` and ``meta/labels.parquet``
+(pbd's, same shape).
 
 ``tasks.parquet`` is what ``pandas.read_parquet`` gives LeRobot as a DataFrame indexed by the
 task string with a ``task_index`` column: pbd writes the ``task`` column plus the ``pandas``

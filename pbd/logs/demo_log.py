@@ -74,10 +74,12 @@ class DemoLog:
     # ------------------------------------------------------------------ properties
     @property
     def n_frames(self) -> int:
+        """Number of frames T."""
         return int(self.time.shape[0])
 
     @property
     def n_sensors(self) -> int:
+        """Number of sensors N (columns of ``readings``)."""
         return int(self.readings.shape[1]) if self.readings.ndim == 2 else 0
 
     @property
@@ -157,7 +159,12 @@ class DemoLog:
             raise LogFormatError(f"{where}: labels must be ({t.shape[0]},), got shape {self.labels.shape}")
         rate = self.meta.get("rate") if isinstance(self.meta, dict) else None
         if rate is not None:
-            ok = isinstance(rate, numbers.Real) and not isinstance(rate, bool) and math.isfinite(rate) and rate > 0
+            ok = (
+                isinstance(rate, numbers.Real)
+                and not isinstance(rate, bool)
+                and math.isfinite(rate)
+                and float(rate) > 0
+            )
             if not ok:
                 raise LogFormatError(f"{where}: meta rate must be a positive frame rate [Hz] or null, got {rate!r}")
         for name, values in self.channels.items():

@@ -57,6 +57,7 @@ class Calibration:
         return readings * self.gain + self.offset
 
     def to_dict(self) -> dict[str, Any]:
+        """The ``calibration`` object of a ``pbd.layout/1`` JSON."""
         return {"gain": self.gain.tolist(), "offset": self.offset.tolist()}
 
 
@@ -182,6 +183,7 @@ class SensorLayout:
     # ------------------------------------------------------------------ queries
     @property
     def n_sensors(self) -> int:
+        """Number of sensors N."""
         return len(self.names)
 
     @property
@@ -280,54 +282,8 @@ class SensorLayout:
         sensors = d["sensors"]
         if not isinstance(sensors, list) or not sensors:
             raise LayoutError(f"{where}: 'sensors' must be a non-empty list of sensor objects")
-        names, positions, normals, regions = [], [], [], []
-        for i, s in enumerate(sensors):
-            here = f"{where}: sensors[{i}]"
-            if not isinstance(s, dict):
-                raise LayoutError(f"{here}: expected an object with keys name, position, normal[, region]")
-            unknown = set(s) - _SENSOR_KEYS
-            if unknown:
-                raise LayoutError(f"{here}: unknown keys {sorted(unknown)}; valid keys are {sorted(_SENSOR_KEYS)}")
-            for key in ("name", "position", "normal"):
-                if key not in s:
-                    raise LayoutError(f"{here}: missing key {key!r}")
-            name = _fields.text(s["name"], where, f"sensors[{i}].name", error=LayoutError, max_len=_fields.NAME_LENGTH)
-            names.append(name)
-            here = f"{where}: sensor {shorten(name)}"
-            positions.append(_vec3(s["position"], f"{here} position"))
-            normals.append(_vec3(s["normal"], f"{here} normal"))
-            regions.append(
-                _fields.text(
-                    s.get("region"),
-                    where,
-                    f"sensors[{i}].region",
-                    error=LayoutError,
-                    optional=True,
-                    max_len=_fields.NAME_LENGTH,
-                )
-            )
-        cal = d.get("calibration")
-        calibration = None
-        if cal is not None:
-            if not isinstance(cal, dict) or "gain" not in cal:
-                raise LayoutError(f"{where}: calibration must be {{'gain': g, 'offset': o}} (newtons = g*reading + o)")
-            unknown = set(cal) - {"gain", "offset"}
-            if unknown:
-                raise LayoutError(f"{where}: calibration: unknown keys {sorted(unknown)}; valid keys are gain, offset")
-            try:
-                gain = np.asarray(cal["gain"], dtype=np.float64)
-                offset = np.asarray(cal.get("offset", 0.0), dtype=np.float64)
-            except (TypeError, ValueError):
-                raise LayoutError(
-                    f"{where}: calibration gain and offset must be numbers (one, or one per sensor), "
-                    f"got {cal['gain']!r}, {cal.get('offset', 0.0)!r}"
-                ) from None
-            for arr, key in ((gain, "gain"), (offset, "offset")):
-                if arr.shape not in ((), (len(names),)) or not np.all(np.isfinite(arr)):
-                    raise LayoutError(
-                        f"{where}: calibration {key} must be one number or {len(names)} numbers, got shape {arr.shape}"
-                    )
-            calibration = Calibration(gain=gain, offset=offset)
+        names, positions, normals, regions = _read_sensors(sensors, where)
+        calibration = _read_calibration(d.get("calibration"), len(names), where)
         if d.get("object") is not None and not isinstance(d["object"], dict):
             raise LayoutError(
                 f"{where}: object must be a JSON object describing the instrumented object "
@@ -381,3 +337,62 @@ class SensorLayout:
 
     def __repr__(self) -> str:
         return f"SensorLayout({self.name!r}, {self.n_sensors} sensors, units={self.reading_units!r})"
+
+
+def _read_sensors(
+    sensors: list[Any], where: str
+) -> tuple[list[str], list[NDArray[np.float64]], list[NDArray[np.float64]], list[str | None]]:
+    """Names, positions, normals and regions of a layout's ``sensors`` objects, each checked."""
+    names: list[str] = []
+    positions, normals, regions = [], [], []
+    for i, s in enumerate(sensors):
+        here = f"{where}: sensors[{i}]"
+        if not isinstance(s, dict):
+            raise LayoutError(f"{here}: expected an object with keys name, position, normal[, region]")
+        unknown = set(s) - _SENSOR_KEYS
+        if unknown:
+            raise LayoutError(f"{here}: unknown keys {sorted(unknown)}; valid keys are {sorted(_SENSOR_KEYS)}")
+        for key in ("name", "position", "normal"):
+            if key not in s:
+                raise LayoutError(f"{here}: missing key {key!r}")
+        name = _fields.text(s["name"], where, f"sensors[{i}].name", error=LayoutError, max_len=_fields.NAME_LENGTH)
+        names.append(str(name))
+        here = f"{where}: sensor {shorten(name)}"
+        positions.append(_vec3(s["position"], f"{here} position"))
+        normals.append(_vec3(s["normal"], f"{here} normal"))
+        regions.append(
+            _fields.text(
+                s.get("region"),
+                where,
+                f"sensors[{i}].region",
+                error=LayoutError,
+                optional=True,
+                max_len=_fields.NAME_LENGTH,
+            )
+        )
+    return names, positions, normals, regions
+
+
+def _read_calibration(cal: Any, n_sensors: int, where: str) -> Calibration | None:
+    """The ``calibration`` object of a layout (None if absent): gain and offset, one or one per sensor."""
+    if cal is None:
+        return None
+    if not isinstance(cal, dict) or "gain" not in cal:
+        raise LayoutError(f"{where}: calibration must be {{'gain': g, 'offset': o}} (newtons = g*reading + o)")
+    unknown = set(cal) - {"gain", "offset"}
+    if unknown:
+        raise LayoutError(f"{where}: calibration: unknown keys {sorted(unknown)}; valid keys are gain, offset")
+    try:
+        gain = np.asarray(cal["gain"], dtype=np.float64)
+        offset = np.asarray(cal.get("offset", 0.0), dtype=np.float64)
+    except (TypeError, ValueError):
+        raise LayoutError(
+            f"{where}: calibration gain and offset must be numbers (one, or one per sensor), "
+            f"got {cal['gain']!r}, {cal.get('offset', 0.0)!r}"
+        ) from None
+    for arr, key in ((gain, "gain"), (offset, "offset")):
+        if arr.shape not in ((), (n_sensors,)) or not np.all(np.isfinite(arr)):
+            raise LayoutError(
+                f"{where}: calibration {key} must be one number or {n_sensors} numbers, got shape {arr.shape}"
+            )
+    return Calibration(gain=gain, offset=offset)

@@ -76,7 +76,7 @@ def canonical_region(name: str) -> str | None:
 
 
 def is_hand_region(name: str | None) -> bool:
-    """Is ``name`` a region of the vocabulary (or an alias of one)?"""
+    """Tell whether ``name`` is a region of the vocabulary (or an alias of one)."""
     return name is not None and canonical_region(name) is not None
 
 
@@ -103,9 +103,11 @@ def check_hand_regions(layout_name: str, regions: Iterable[str | None]) -> tuple
     return tuple(out)
 
 
-class RegionMap(dict):  # type: ignore[type-arg]
-    """A ``region -> value`` dict whose lookups also accept any spelling of a region (case, ``-``,
-    aliases: :func:`canonical_region`), so a glove's own region names find the robot's links.
+class RegionMap(dict):
+    """A ``region -> value`` dict whose lookups also accept any spelling of a region.
+
+    Case, ``-`` and aliases (:func:`canonical_region`) are resolved, so a glove's own region
+    names find the robot's links.
     """
 
     def __missing__(self, key: object) -> object:
@@ -120,7 +122,8 @@ class RegionMap(dict):  # type: ignore[type-arg]
         c = canonical_region(key) if isinstance(key, str) else None
         return c is not None and dict.__contains__(self, c)
 
-    def get(self, key: object, default: object = None) -> object:  # type: ignore[override]
+    def get(self, key: object, default: object = None) -> object:
+        """The value of region ``key`` (any spelling), ``default`` if it has none."""
         return self[key] if key in self else default
 
 

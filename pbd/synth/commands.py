@@ -1,5 +1,7 @@
-"""``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N] [--layout L.json] [--rate HZ]
-[--family tune|heldout|wide]``, ``pbd synth --list``.
+"""CLI: ``pbd synth`` (a synthetic demonstration log) and ``pbd synth --list``.
+
+``pbd synth TASK --seed S -o OUT.h5 [--force] [--duration-scale X] [--repeats N] [--layout L.json]
+[--rate HZ] [--family tune|heldout|wide]``.
 """
 
 from __future__ import annotations

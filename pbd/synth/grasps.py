@@ -96,8 +96,10 @@ class Grasp:
         return tuple((self.base_face + c.face) % 6 for c in self.contacts)
 
     def touched(self, layout: SensorLayout) -> list[Any]:
-        """Sorted faces the contacts touch on ``layout``'s object: indices 0..5 on the reference prism,
-        the object's face names otherwise (:class:`pbd.synth.surface.GraspSurface`).
+        """Sorted faces the contacts touch on ``layout``'s object.
+
+        Indices 0..5 on the reference prism, the object's face names otherwise
+        (:class:`pbd.synth.surface.GraspSurface`).
         """
         if is_reference_prism(layout):
             return sorted(set(self.faces()))
@@ -118,7 +120,7 @@ _SURFACES: dict[int, tuple[SensorLayout, Any]] = {}
 
 
 def is_reference_prism(layout: SensorLayout) -> bool:
-    """Is ``layout`` Matsuo's device (object kind "hexagonal_prism", regions face0..face5)?"""
+    """Tell whether ``layout`` is Matsuo's device (object kind "hexagonal_prism", regions face0..face5)."""
     obj = layout.object or {}
     return obj.get("kind") == "hexagonal_prism" and all(
         r is not None and r.startswith("face") and r[4:].isdigit() and int(r[4:]) < 6 for r in layout.regions
@@ -139,8 +141,10 @@ def grasp_surface(layout: SensorLayout) -> Any:
 
 
 def synth_layout(layout: SensorLayout | None, rate: float | None, task: str) -> tuple[SensorLayout, float]:
-    """The layout and rate [Hz] of a synthetic prism-task demo: Matsuo's device at 33 Hz by default;
-    a user's object-mounted layout (its object found now, so a bad layout fails before synthesis).
+    """The layout and rate [Hz] of a synthetic prism-task demo.
+
+    Matsuo's device at 33 Hz by default; a user's object-mounted layout (its object found now,
+    so a bad layout fails before synthesis).
     """
     import math
 

@@ -267,8 +267,9 @@ def _rotation_activation(
     shape: str = "smoothstep",
     settings: DemoSettings | None = None,
 ) -> NDArray[np.float64]:
-    """Activation (n_frames,) of one contact over a local window of frames: approach [a0, r0),
-    rotation [r0, l0), release [l0, l1), zero elsewhere (the margins).
+    """Activation (n_frames,) of one contact over a local window of frames.
+
+    Approach [a0, r0), rotation [r0, l0), release [l0, l1), zero elsewhere (the margins).
 
     ``shape`` is the ramp of approach and release (:func:`pbd.synth.settings.ramp`); with
     ``"overshoot"`` the grip overshoots by ``settings.overshoot`` at the start of the rotation.

@@ -62,6 +62,7 @@ class PadErrors:
 
     @property
     def n_pads(self) -> int:
+        """Number of pads."""
         return int(self.gain.shape[0])
 
 
@@ -186,8 +187,9 @@ class FlexiForceModel:
 
 
 def neighbour_matrix(positions: NDArray[np.float64], normals: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(N, N) 0/1 adjacency of pads on the same face (normals within 8°) closer than 1.5 x the
-    smallest pad spacing: the pads a pad's wiring and film can cross-talk to.
+    """(N, N) 0/1 adjacency of the pads a pad's wiring and film can cross-talk to.
+
+    Pads on the same face (normals within 8°) closer than 1.5 x the smallest pad spacing.
     """
     P = np.asarray(positions, dtype=np.float64)
     Nn = np.asarray(normals, dtype=np.float64)

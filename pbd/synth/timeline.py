@@ -103,9 +103,10 @@ class ForceTrajectory:
         self._starts: list[int] = []
 
     def add(self, footprint: NDArray[np.float64], activation: NDArray[np.float64], start: int = 0) -> None:
-        """Add a contact: footprint (N,) [N] and activation (L,) (dimensionless, >= 0) of frames
-        ``start : start + L`` (zero elsewhere; give a few zero frames of margin at both ends so the
-        smoothing can spread).
+        """Add a contact: footprint (N,) [N] and activation (L,) (dimensionless, >= 0).
+
+        The activation is of frames ``start : start + L`` (zero elsewhere; give a few zero frames
+        of margin at both ends so the smoothing can spread).
         """
         self._footprints.append(np.asarray(footprint, dtype=np.float64))
         self._activations.append(np.asarray(activation, dtype=np.float64))

@@ -143,8 +143,9 @@ class _Schedule:
 
 
 def _transport(n: int, rate: float, distance: float, lift: float) -> NDArray[np.float64]:
-    """(n,) load factor ``|g + a(t)| / g`` of a minimum-jerk transport over ``distance`` [m] with a
-    lift arc of height ``lift`` [m].
+    """(n,) load factor ``|g + a(t)| / g`` of a minimum-jerk transport.
+
+    Over ``distance`` [m], with a lift arc of height ``lift`` [m].
     """
     duration = n / rate
     u = (np.arange(n) + 0.5) / n

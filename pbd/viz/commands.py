@@ -17,6 +17,7 @@ __all__ = ["register"]
 
 
 def register(subparsers: Any) -> None:
+    """Add ``view`` to the ``pbd`` parser."""
     p = subparsers.add_parser(
         "view",
         help="write a rerun recording (.rrd) of a demo or execution log, or open it in the rerun viewer",

@@ -49,7 +49,7 @@ _FORCE_COLORS = {"commanded": (60, 130, 255), "measured": (255, 120, 20), "targe
 
 
 def is_execution_log(log: DemoLog) -> bool:
-    """Has the log the robot channels and meta of a pbd execution (``mj_qpos`` and ``meta['robot']``)?"""
+    """Tell whether the log has the robot channels and meta of a pbd execution (``mj_qpos``, ``meta['robot']``)."""
     return "mj_qpos" in log.channels and bool(log.meta.get("robot"))
 
 

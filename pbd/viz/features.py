@@ -28,7 +28,7 @@ def _is_glove(log: DemoLog) -> bool:
 
 
 def in_newtons(layout: Any) -> bool:
-    """Can the layout's readings be converted to newtons (a calibration, or readings in N)?"""
+    """Tell whether the layout's readings can be converted to newtons (a calibration, or readings in N)."""
     return layout.calibration is not None or layout.reading_units == "N"
 
 
