@@ -32,6 +32,7 @@ step's durations scale with the subject's tempo.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -125,6 +126,7 @@ class _Schedule:
     entries: list[tuple[int, float, float, float]]
 
     def render(self, bounds: NDArray[np.int64]) -> NDArray[np.float64]:
+        """The activation (T,) over the frames of the phases ``bounds`` (P + 1,)."""
         n = int(bounds[-1])
         act = np.zeros(n)
         v = 0.0
@@ -200,7 +202,67 @@ def writing_task(
         sensor = FlexiForceModel(noise_std=subject.noise_std)
     pads = sensor.draw_pads(layout.n_sensors, st.device)
     rng = st.protocol
+    grasps = _draw_grasps(subject, rng)
+    phases = _writing_phases(grasps, layout, subject, duration_scale, rng)
+    bounds = phase_bounds(phases, rate)
+    grip = _GripWriter(layout, bounds, rate, st.noise, settings.tremor_scale * subject.tremor)
+    load = _load_factor(bounds, rate, rng)
+    # carrying grasp, out: closes in step 2 (thumb, index first), overshoot at lift-off, settles in 3,
+    # hands over to the pen grip in step 4
+    grip.add(grasps.carry_out, _carry_out_schedules(grasps.carry_out, rng), load)
+    # palm support while the device is turned in the hand (steps 4 and 15)
+    for grasp, step in zip(grasps.support, (4, 15), strict=True):
+        grip.add(grasp, [_support_schedule(step, rng)])
+    # pen grip: takes over in step 4, group levels in 5-13, hands over to the carry grasp in 14
+    grip.add(grasps.pen, _pen_schedules(grasps.pen, phases, rng), load * _stroke_pressure(bounds))
+    # carrying grasp, back (other faces): takes over in step 14, lets go in step 15
+    grip.add(grasps.carry_back, _carry_back_schedules(grasps.carry_back, rng), load)
+    # step 15: a low pinch sets the device down (ends at zero when it stands on the desk)
+    grip.add(grasps.place, _place_schedules(grasps.place, rng))
+    forces = grip.traj.pad_forces(rate)
+    return render_log(
+        task="writing",
+        seed=seed,
+        layout=layout,
+        phases=phases,
+        bounds=bounds,
+        forces=forces,
+        subject=subject,
+        sensor=sensor,
+        pads=pads,
+        noise_rng=st.noise,
+        rate=rate,
+        settings=settings,
+        extra_meta={
+            "protocol": "Matsuo 2009 IV-B writing task (16 steps in 8 groups I-VIII)",
+            "labels": list(WRITING_GROUPS),
+            "groups": {grp: [st_[0] for st_ in WRITING_STEPS if st_[2] == grp] for grp in WRITING_GROUPS},
+            "object_mass_kg": PRISM_MASS if is_reference_prism(layout) else grasp_surface(layout).shape.mass_kg,
+            "duration_scale": float(duration_scale),
+        },
+    )
 
+
+def _phase(step: int) -> int:
+    """Phase index of step number ``step`` (1..16)."""
+    return step - 1
+
+
+class _WritingGrasps(NamedTuple):
+    """The grasps of one writing demo, on the faces drawn for it."""
+
+    carry_out: Grasp
+    carry_back: Grasp
+    """The carrying grasp of step 14, on other faces."""
+    pen: Grasp
+    support: list[Grasp]
+    """Palm supports while the device is turned (steps 4 and 15)."""
+    place: Grasp
+    """The low pinch that sets the device down (step 15)."""
+
+
+def _draw_grasps(subject: Subject, rng: np.random.Generator) -> _WritingGrasps:
+    """Draw the faces and heights of the demo's grasps."""
     carry_face = int(rng.integers(6))
     back_face = (carry_face + int(rng.integers(1, 6))) % 6
     pen_face = int(rng.integers(6))
@@ -218,8 +280,14 @@ def writing_task(
         for f in support_faces
     ]
     place = carry_grasp(subject, -0.055 + rng.uniform(-0.008, 0.008)).rotated(place_face).scaled(0.8)
-    faces_of = {"carry": carry_out, "pen": pen, "carry_back": carry_back}
+    return _WritingGrasps(carry_out, carry_back, pen, support, place)
 
+
+def _writing_phases(
+    grasps: _WritingGrasps, layout: SensorLayout, subject: Subject, duration_scale: float, rng: np.random.Generator
+) -> list[Phase]:
+    """The 16 steps as phases: durations drawn and scaled by the tempo, the faces touched in ``info``."""
+    faces_of = {"carry": grasps.carry_out, "pen": grasps.pen, "carry_back": grasps.carry_back}
     phases: list[Phase] = []
     for step, text, group, (lo, hi) in WRITING_STEPS:
         info: dict[str, object] = {"step": step, "description": text, "group": group}
@@ -227,38 +295,47 @@ def writing_task(
         if g is not None:
             info["faces"] = faces_of[g].touched(layout)
         phases.append(Phase(group, rng.uniform(lo, hi) * subject.tempo * duration_scale, info))
-    bounds = phase_bounds(phases, rate)
-    n = int(bounds[-1])
-    traj = ForceTrajectory(n, layout.n_sensors)
-    noise = st.noise
-    common = tremor(n, rate, noise)
+    return phases
 
-    def s(step: int) -> int:  # step number -> phase index
-        return step - 1
 
-    def add(grasp: Grasp, schedules: list[_Schedule], modulation: NDArray[np.float64] | None = None) -> None:
-        fps = grasp.footprints(layout)
+class _GripWriter:
+    """Adds each grasp's contacts to the force trajectory, with a tremor common to the hand and one per contact."""
+
+    def __init__(
+        self, layout: SensorLayout, bounds: NDArray[np.int64], rate: float, noise: np.random.Generator, level: float
+    ) -> None:
+        self.layout, self.bounds, self.rate, self.noise = layout, bounds, rate, noise
+        self.n = int(bounds[-1])
+        self.traj = ForceTrajectory(self.n, layout.n_sensors)
+        self.common = tremor(self.n, rate, noise)
+        self.tremor_amp = np.full(self.n, level)
+        for step in (7, 9, 11):  # moving the tip: more tremor
+            self.tremor_amp[bounds[_phase(step)] : bounds[_phase(step) + 1]] *= 1.6
+
+    def add(self, grasp: Grasp, schedules: list[_Schedule], modulation: NDArray[np.float64] | None = None) -> None:
+        """Add ``grasp``'s contacts, one schedule each, their activation times ``modulation`` (the load)."""
+        fps = grasp.footprints(self.layout)
         for c, sch in enumerate(schedules):
-            act = sch.render(bounds)
+            act = sch.render(self.bounds)
             if modulation is not None:
                 act = act * modulation
-            own = tremor(n, rate, noise)
-            act = act * (1.0 + tremor_amp * (common + own) / np.sqrt(2.0))
-            traj.add(fps[c], act)
+            own = tremor(self.n, self.rate, self.noise)
+            act = act * (1.0 + self.tremor_amp * (self.common + own) / np.sqrt(2.0))
+            self.traj.add(fps[c], act)
 
-    tremor_amp = np.full(n, settings.tremor_scale * subject.tremor)
-    for step in (7, 9, 11):  # moving the tip: more tremor
-        tremor_amp[bounds[s(step)] : bounds[s(step) + 1]] *= 1.6
 
-    # grip-load coupling while carrying (steps 3, 14) and moving the tip (7, 9, 11)
-    load = np.ones(n)
+def _load_factor(bounds: NDArray[np.int64], rate: float, rng: np.random.Generator) -> NDArray[np.float64]:
+    """(T,) grip-load coupling while carrying (steps 3, 14) and moving the tip (7, 9, 11); 1 elsewhere."""
+    load = np.ones(int(bounds[-1]))
     for step, dist, lift in ((3, 0.3, 0.05), (14, 0.3, 0.05), (7, 0.05, 0.01), (9, 0.05, 0.01), (11, 0.08, 0.01)):
-        i0, i1 = int(bounds[s(step)]), int(bounds[s(step) + 1])
+        i0, i1 = int(bounds[_phase(step)]), int(bounds[_phase(step) + 1])
         d = dist * rng.uniform(0.7, 1.3)
         load[i0:i1] = _transport(i1 - i0, rate, d, lift * rng.uniform(0.5, 1.5))
+    return load
 
-    # carrying grasp, out: closes in step 2 (thumb, index first), overshoot at lift-off, settles in 3,
-    # hands over to the pen grip in step 4
+
+def _carry_out_schedules(carry_out: Grasp, rng: np.random.Generator) -> list[_Schedule]:
+    """Closes in step 2 (thumb and index first), overshoots at lift-off, settles in 3, lets go in 4."""
     sched = []
     for c in carry_out.contacts:
         first = c.digit in ("thumb_tip", "index_tip")
@@ -267,80 +344,69 @@ def writing_task(
         sched.append(
             _Schedule(
                 [
-                    (s(2), 1.25 * rng.uniform(0.92, 1.08), on, on + 0.4),
-                    (s(3), rng.uniform(0.92, 1.08), 0.0, 0.3),
-                    (s(4), 0.0, off, off + rng.uniform(0.25, 0.4)),
+                    (_phase(2), 1.25 * rng.uniform(0.92, 1.08), on, on + 0.4),
+                    (_phase(3), rng.uniform(0.92, 1.08), 0.0, 0.3),
+                    (_phase(4), 0.0, off, off + rng.uniform(0.25, 0.4)),
                 ]
             )
         )
-    add(carry_out, sched, load)
+    return sched
 
-    # palm support while the device is turned in the hand (steps 4 and 15)
-    for grasp, step in zip(support, (4, 15), strict=True):
-        up = rng.uniform(0.15, 0.35)
-        down = rng.uniform(0.55, 0.75)
-        add(grasp, [_Schedule([(s(step), rng.uniform(0.8, 1.2), up, up + 0.2), (s(step), 0.0, down, down + 0.2)])])
 
-    # pen grip: takes over in step 4, group levels in 5-13, hands over to the carry grasp in 14
+def _support_schedule(step: int, rng: np.random.Generator) -> _Schedule:
+    """The palm presses in the first half of ``step`` and lets go in its second half."""
+    up = rng.uniform(0.15, 0.35)
+    down = rng.uniform(0.55, 0.75)
+    return _Schedule([(_phase(step), rng.uniform(0.8, 1.2), up, up + 0.2), (_phase(step), 0.0, down, down + 0.2)])
+
+
+def _pen_schedules(pen: Grasp, phases: list[Phase], rng: np.random.Generator) -> list[_Schedule]:
+    """Takes over in step 4, the group levels (:data:`_PEN_LEVEL` x share) in 5-13, lets go in 14."""
     sched = []
     for c in pen.contacts:
         digit = c.digit.split("_", 1)[0]
         on = rng.uniform(0.4, 0.6)
-        entries = [(s(4), _PEN_LEVEL["V"] * _PEN_SHARE["V"][digit] * rng.uniform(0.92, 1.08), on, on + 0.35)]
+        entries = [(_phase(4), _PEN_LEVEL["V"] * _PEN_SHARE["V"][digit] * rng.uniform(0.92, 1.08), on, on + 0.35)]
         for step in range(5, 14):
             group = WRITING_STEPS[step - 1][2]
             level = _PEN_LEVEL[group] * _PEN_SHARE[group][digit] * rng.uniform(0.92, 1.08)
-            ramp = 0.25 / max(phases[s(step)].duration, 1e-9)  # press-on / lift-off in ~0.25 s
-            entries.append((s(step), level, 0.0, min(ramp, 0.5)))
-        entries.append((s(14), 0.0, 0.0, rng.uniform(0.15, 0.25)))
+            ramp = 0.25 / max(phases[_phase(step)].duration, 1e-9)  # press-on / lift-off in ~0.25 s
+            entries.append((_phase(step), level, 0.0, min(ramp, 0.5)))
+        entries.append((_phase(14), 0.0, 0.0, rng.uniform(0.15, 0.25)))
         sched.append(_Schedule(entries))
-    stroke = np.ones(n)
-    for step in (6, 8, 10, 12):  # pressure along a drawn line: rises toward the middle
-        i0, i1 = int(bounds[s(step)]), int(bounds[s(step) + 1])
+    return sched
+
+
+def _stroke_pressure(bounds: NDArray[np.int64]) -> NDArray[np.float64]:
+    """(T,) pressure along a drawn line (steps 6, 8, 10, 12): rises toward its middle; 1 elsewhere."""
+    stroke = np.ones(int(bounds[-1]))
+    for step in (6, 8, 10, 12):
+        i0, i1 = int(bounds[_phase(step)]), int(bounds[_phase(step) + 1])
         u = (np.arange(i1 - i0) + 0.5) / (i1 - i0)
         stroke[i0:i1] = 1.0 + 0.1 * np.sin(np.pi * u)
-    add(pen, sched, load * stroke)
+    return stroke
 
-    # carrying grasp, back (other faces): takes over in step 14, lets go in step 15
+
+def _carry_back_schedules(carry_back: Grasp, rng: np.random.Generator) -> list[_Schedule]:
+    """Takes over in step 14, lets go in step 15."""
     sched = []
     for _ in carry_back.contacts:
         off = rng.uniform(0.2, 0.4)
         sched.append(
             _Schedule(
                 [
-                    (s(14), rng.uniform(0.92, 1.08), 0.0, rng.uniform(0.15, 0.3)),
-                    (s(15), 0.0, off, off + rng.uniform(0.2, 0.3)),
+                    (_phase(14), rng.uniform(0.92, 1.08), 0.0, rng.uniform(0.15, 0.3)),
+                    (_phase(15), 0.0, off, off + rng.uniform(0.2, 0.3)),
                 ]
             )
         )
-    add(carry_back, sched, load)
+    return sched
 
-    # step 15: a low pinch sets the device down (ends at zero when it stands on the desk)
+
+def _place_schedules(place: Grasp, rng: np.random.Generator) -> list[_Schedule]:
+    """Presses and lets go within step 15 (zero once the device stands on the desk)."""
     sched = []
     for _ in place.contacts:
         on = rng.uniform(0.3, 0.45)
-        sched.append(_Schedule([(s(15), 1.0, on, on + 0.2), (s(15), 0.0, rng.uniform(0.75, 0.8), 1.0)]))
-    add(place, sched)
-
-    forces = traj.pad_forces(rate)
-    return render_log(
-        task="writing",
-        seed=seed,
-        layout=layout,
-        phases=phases,
-        bounds=bounds,
-        forces=forces,
-        subject=subject,
-        sensor=sensor,
-        pads=pads,
-        noise_rng=noise,
-        rate=rate,
-        settings=settings,
-        extra_meta={
-            "protocol": "Matsuo 2009 IV-B writing task (16 steps in 8 groups I-VIII)",
-            "labels": list(WRITING_GROUPS),
-            "groups": {grp: [st_[0] for st_ in WRITING_STEPS if st_[2] == grp] for grp in WRITING_GROUPS},
-            "object_mass_kg": PRISM_MASS if is_reference_prism(layout) else grasp_surface(layout).shape.mass_kg,
-            "duration_scale": float(duration_scale),
-        },
-    )
+        sched.append(_Schedule([(_phase(15), 1.0, on, on + 0.2), (_phase(15), 0.0, rng.uniform(0.75, 0.8), 1.0)]))
+    return sched
