@@ -24,6 +24,8 @@ rotation 2.5–4.5 s, approach and release 0.2–0.5 s.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -172,7 +174,6 @@ def screw_task(
     repeats = int(repeats)
     settings = resolve_settings(seed, settings, family, rate, device="prism")
     layout, rate = synth_layout(layout, settings.rate, task="screw")
-    t_lo, t_hi = settings.transition
     shape_rng = settings_rng(seed, 2)
     st = streams(seed)
     subject = Subject.draw(seed, st.subject)
@@ -180,6 +181,43 @@ def screw_task(
         sensor = FlexiForceModel(noise_std=subject.noise_std)
     pads = sensor.draw_pads(layout.n_sensors, st.device)
     rng = st.protocol
+    phases, regrasps = _screw_phases(subject, layout, repeats, duration_scale, settings, rng)
+    bounds = phase_bounds(phases, rate)
+    forces = _regrasp_forces(regrasps, bounds, layout, subject, settings, rate, _Streams(rng, shape_rng, st.noise))
+    return render_log(
+        task="screw",
+        seed=seed,
+        layout=layout,
+        phases=phases,
+        bounds=bounds,
+        forces=forces,
+        subject=subject,
+        sensor=sensor,
+        pads=pads,
+        noise_rng=st.noise,
+        rate=rate,
+        settings=settings,
+        extra_meta={
+            "protocol": "Matsuo 2009 IV-A screw task (7 steps; 3 clockwise, 3 counterclockwise rotations"
+            + (f", performed {repeats} times)" if repeats > 1 else ")"),
+            "labels": list(SCREW_LABELS),
+            "label_groups": SCREW_LABEL_GROUPS,
+            "duration_scale": float(duration_scale),
+            "repeats": repeats,
+        },
+    )
+
+
+def _screw_phases(
+    subject: Subject,
+    layout: SensorLayout,
+    repeats: int,
+    duration_scale: float,
+    settings: DemoSettings,
+    rng: np.random.Generator,
+) -> tuple[list[Phase], list[tuple[Grasp, str]]]:
+    """The phases of the protocol and each rotation's grasp and direction (its approach is phase ``1 + 4 r``)."""
+    t_lo, t_hi = settings.transition
 
     def dur(lo: float, hi: float, transition: bool = False) -> float:
         d = rng.uniform(lo, hi) * subject.tempo
@@ -206,11 +244,33 @@ def screw_task(
             phases.append(Phase(direction, dur(2.5, 4.5), {"paper_step": paper_rot, **info}))
             phases.append(Phase("release", dur(t_lo, t_hi, True), {"paper_step": paper_rot, **info}))
             phases.append(Phase("noncontact", dur(1.5, 3.0), {"paper_step": paper_nc}))
-    bounds = phase_bounds(phases, rate)
+    return phases, regrasps
+
+
+class _Streams(NamedTuple):
+    """The random streams the rotations draw from."""
+
+    protocol: np.random.Generator
+    """Levels, stroke phases and contact timing."""
+    shape: np.random.Generator
+    """Each rotation's ramp shape (of the settings' shapes)."""
+    noise: np.random.Generator
+    """Tremor."""
+
+
+def _regrasp_forces(
+    regrasps: list[tuple[Grasp, str]],
+    bounds: NDArray[np.int64],
+    layout: SensorLayout,
+    subject: Subject,
+    settings: DemoSettings,
+    rate: float,
+    rngs: _Streams,
+) -> NDArray[np.float64]:
+    """Pad forces (T, N) [N] of every rotation's contacts, with the hand's common tremor and each contact's own."""
     n = int(bounds[-1])
     traj = ForceTrajectory(n, layout.n_sensors)
-    noise = st.noise
-    common = tremor(n, rate, noise)
+    common = tremor(n, rate, rngs.noise)
     margin = round(0.5 * rate)  # zero frames around a grasp for the smoothing to spread into
     for r, (grasp, direction) in enumerate(regrasps):
         pa = 1 + 4 * r  # phase index of this rotation's approach
@@ -218,39 +278,27 @@ def screw_task(
         lo, hi = max(a0 - margin, 0), min(l1 + margin, n)
         local = (a0 - lo, r0 - lo, l0 - lo, l1 - lo)
         fps = grasp.footprints(layout)
-        level = rng.uniform(0.45, 0.7)
-        phase0 = rng.uniform(0, 2 * np.pi)
-        shape = settings.ramp_shapes[int(shape_rng.integers(len(settings.ramp_shapes)))]
+        level = rngs.protocol.uniform(0.45, 0.7)
+        phase0 = rngs.protocol.uniform(0, 2 * np.pi)
+        shape = settings.ramp_shapes[int(rngs.shape.integers(len(settings.ramp_shapes)))]
         for c, contact in enumerate(grasp.contacts):
             act = _rotation_activation(
-                contact, direction, local, hi - lo, level, phase0, subject, rate, rng, shape=shape, settings=settings
+                contact,
+                direction,
+                local,
+                hi - lo,
+                level,
+                phase0,
+                subject,
+                rate,
+                rngs.protocol,
+                shape=shape,
+                settings=settings,
             )
-            own = tremor(hi - lo, rate, noise)
+            own = tremor(hi - lo, rate, rngs.noise)
             act = act * (1.0 + settings.tremor_scale * subject.tremor * (common[lo:hi] + own) / np.sqrt(2.0))
             traj.add(fps[c], act, start=lo)
-    forces = traj.pad_forces(rate)
-    return render_log(
-        task="screw",
-        seed=seed,
-        layout=layout,
-        phases=phases,
-        bounds=bounds,
-        forces=forces,
-        subject=subject,
-        sensor=sensor,
-        pads=pads,
-        noise_rng=noise,
-        rate=rate,
-        settings=settings,
-        extra_meta={
-            "protocol": "Matsuo 2009 IV-A screw task (7 steps; 3 clockwise, 3 counterclockwise rotations"
-            + (f", performed {repeats} times)" if repeats > 1 else ")"),
-            "labels": list(SCREW_LABELS),
-            "label_groups": SCREW_LABEL_GROUPS,
-            "duration_scale": float(duration_scale),
-            "repeats": repeats,
-        },
-    )
+    return traj.pad_forces(rate)
 
 
 def _rotation_activation(
