@@ -540,22 +540,14 @@ def _huge(name, shape, dtype="f8"):
     return _h5(fn)
 
 
-def _time_edit(op):
+def _dataset_edit(name, op):
+    """Rewrite dataset ``name`` as floats after ``op`` edited them in place."""
+
     def fn(f):
-        t = f["time"][()].astype(float)
-        op(t)
-        del f["time"]
-        f.create_dataset("time", data=t)
-
-    return _h5(fn)
-
-
-def _readings_edit(op):
-    def fn(f):
-        r = f["readings"][()].astype(float)
-        op(r)
-        del f["readings"]
-        f.create_dataset("readings", data=r)
+        a = f[name][()].astype(float)
+        op(a)
+        del f[name]
+        f.create_dataset(name, data=a)
 
     return _h5(fn)
 
@@ -650,14 +642,14 @@ H5_CASES = {
     "flip_readings_chunk": _flip_chunk("readings"),
     "flip_time_chunk": _flip_chunk("time"),
     "flip_layout_chunk": _flip_chunk("layout"),
-    "time_nan": _time_edit(_set_idx(3, NAN)),
-    "time_inf": _time_edit(_set_idx(3, INF)),
-    "time_decreasing": _time_edit(lambda t: t.__setitem__(slice(None), t[::-1].copy())),
-    "time_duplicate": _time_edit(lambda t: t.__setitem__(4, t[3])),
-    "readings_nan": _readings_edit(_set_idx(100, NAN)),
-    "readings_inf": _readings_edit(_set_idx(100, INF)),
-    "readings_negative": _readings_edit(_set_idx(100, -50.0)),
-    "readings_above_saturation": _readings_edit(_set_idx(100, 1e6)),
+    "time_nan": _dataset_edit("time", _set_idx(3, NAN)),
+    "time_inf": _dataset_edit("time", _set_idx(3, INF)),
+    "time_decreasing": _dataset_edit("time", lambda t: t.__setitem__(slice(None), t[::-1].copy())),
+    "time_duplicate": _dataset_edit("time", lambda t: t.__setitem__(4, t[3])),
+    "readings_nan": _dataset_edit("readings", _set_idx(100, NAN)),
+    "readings_inf": _dataset_edit("readings", _set_idx(100, INF)),
+    "readings_negative": _dataset_edit("readings", _set_idx(100, -50.0)),
+    "readings_above_saturation": _dataset_edit("readings", _set_idx(100, 1e6)),
     "layout_not_json": _replace("layout", np.frombuffer(b"{not json", dtype=np.uint8)),
     "layout_binary": _replace("layout", np.frombuffer(b"\xff\xfe\x00\x01" * 8, dtype=np.uint8)),
     "layout_deep": _replace("layout", np.frombuffer(DEEP.encode(), dtype=np.uint8)),

@@ -148,8 +148,9 @@ def _pick_feature(info: dict[str, Any], feature: str | None, pbd_meta: dict[str,
         if feature not in features:
             raise _fail(f"{where}: has no feature {feature!r}; features are {sorted(features)}")
         return feature
-    if pbd_meta is not None and pbd_meta.get("readings_feature") in features:
-        return str(pbd_meta["readings_feature"])
+    readings_feature = pbd_meta.get("readings_feature") if pbd_meta is not None else None
+    if isinstance(readings_feature, str) and readings_feature in features:
+        return readings_feature
     skip = set(DEFAULT_FEATURES) | {STATE_KEY, ACTION_KEY, *_PBD_COLUMNS}
     cands = [
         k
@@ -353,10 +354,11 @@ def read_lerobot(
     root = Path(root)
     ds = _open_dataset(root, layout, feature)
     rows = _read_episodes(root).to_pylist()
+    by_file = _rows_by_file(root, rows)  # checks the index columns of every row
     refs = _video_refs(rows)
     by_ep = {r["episode_index"]: r for r in rows}
     out: list[LeRobotEpisode] = []
-    for (chunk, file), eps in sorted(_rows_by_file(root, rows).items()):
+    for (chunk, file), eps in sorted(by_file.items()):
         out += _read_data_file(ds, chunk, file, eps)
     out = [replace(e, videos=_videos(root, ds.info, by_ep[e.index], refs)) for e in out]
     out.sort(key=lambda e: e.index)
@@ -388,6 +390,14 @@ def _videos(
         start, end = cast(float, vals[2]), cast(float, vals[3])
         out[key] = EpisodeVideo(path, float(start), float(end), shared)
     return out
+
+
+def _numbers(values: NDArray[Any], path: Path, name: str) -> NDArray[Any]:
+    """``values`` of column ``name``, refused unless they are numbers (not strings)."""
+    if values.dtype.kind not in "biuf":
+        kind = "text" if values.dtype.kind in "US" else str(values.dtype)
+        raise _fail(f"{path}: column {name!r} holds {kind} values; expected numbers")
+    return values
 
 
 def _labels(ds: _Dataset, path: Path, li: NDArray[Any]) -> NDArray[np.str_]:
@@ -455,10 +465,10 @@ def _episode(
     cells = grid_sensor_cells(
         lay, ds.shape, ds.feature.get("names"), where=f"{ds.root / INFO_PATH}: feature {ds.key!r}"
     )
-    values = column(ds.key, ds.shape)[idx].reshape(len(idx), -1)
+    values = _numbers(column(ds.key, ds.shape), path, ds.key)[idx].reshape(len(idx), -1)
     readings = values[:, cells].astype(np.float64)
     time_key = TIME_KEY if TIME_KEY in ds.info["features"] else "timestamp"
-    time = column(time_key, ()).astype(np.float64)[idx]
+    time = _numbers(column(time_key, ()), path, time_key).astype(np.float64)[idx]
     labels = None
     if ds.label_names is not None and (entry is None or entry.get("has_labels", True)):
         labels = _labels(ds, path, column("label_index", ())[idx])

@@ -32,10 +32,11 @@ from numpy.typing import NDArray
 from pbd.errors import ConfigError
 from pbd.logs.demo_log import DemoLog
 from pbd.sensing.layout import SensorLayout
-from pbd.synth.grasps import Contact, Grasp, synth_layout
+from pbd.synth.grasps import Contact, Grasp
 from pbd.synth.sensor_model import FlexiForceModel
-from pbd.synth.settings import DemoSettings, ramp, resolve_settings, settings_rng
-from pbd.synth.subject import Subject, streams
+from pbd.synth.session import prism_session
+from pbd.synth.settings import DemoSettings, ramp, settings_rng
+from pbd.synth.subject import Subject
 from pbd.synth.timeline import ForceTrajectory, Phase, phase_bounds, render_log, smoothstep, tremor
 
 __all__ = ["SCREW_LABELS", "SCREW_LABEL_GROUPS", "screw_task", "screwdriver_grasp"]
@@ -172,18 +173,12 @@ def screw_task(
     if int(repeats) != repeats or repeats < 1:
         raise ConfigError(f"synth task 'screw': repeats must be an integer >= 1, got {repeats!r}")
     repeats = int(repeats)
-    settings = resolve_settings(seed, settings, family, rate, device="prism")
-    layout, rate = synth_layout(layout, settings.rate, task="screw")
-    shape_rng = settings_rng(seed, 2)
-    st = streams(seed)
-    subject = Subject.draw(seed, st.subject)
-    if sensor is None:
-        sensor = FlexiForceModel(noise_std=subject.noise_std)
-    pads = sensor.draw_pads(layout.n_sensors, st.device)
-    rng = st.protocol
-    phases, regrasps = _screw_phases(subject, layout, repeats, duration_scale, settings, rng)
+    ses = prism_session(seed, "screw", settings=settings, family=family, rate=rate, layout=layout, sensor=sensor)
+    settings, layout, rate, st, subject = ses.settings, ses.layout, ses.rate, ses.streams, ses.subject
+    rngs = _Streams(st.protocol, settings_rng(seed, 2), st.noise)
+    phases, regrasps = _screw_phases(subject, layout, repeats, duration_scale, settings, rngs.protocol)
     bounds = phase_bounds(phases, rate)
-    forces = _regrasp_forces(regrasps, bounds, layout, subject, settings, rate, _Streams(rng, shape_rng, st.noise))
+    forces = _regrasp_forces(regrasps, bounds, layout, subject, settings, rate, rngs)
     return render_log(
         task="screw",
         seed=seed,
@@ -192,8 +187,8 @@ def screw_task(
         bounds=bounds,
         forces=forces,
         subject=subject,
-        sensor=sensor,
-        pads=pads,
+        sensor=ses.sensor,
+        pads=ses.pads,
         noise_rng=st.noise,
         rate=rate,
         settings=settings,

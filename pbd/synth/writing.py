@@ -41,10 +41,11 @@ from pbd.errors import ConfigError
 from pbd.logs.demo_log import DemoLog
 from pbd.sensing.layout import SensorLayout
 from pbd.sensing.prism import PRISM_MASS
-from pbd.synth.grasps import Contact, Grasp, grasp_surface, is_reference_prism, synth_layout
+from pbd.synth.grasps import Contact, Grasp, grasp_surface, is_reference_prism
 from pbd.synth.sensor_model import FlexiForceModel
-from pbd.synth.settings import DemoSettings, resolve_settings
-from pbd.synth.subject import Subject, streams
+from pbd.synth.session import prism_session
+from pbd.synth.settings import DemoSettings
+from pbd.synth.subject import Subject
 from pbd.synth.timeline import ForceTrajectory, Phase, phase_bounds, render_log, smoothstep, tremor
 
 __all__ = ["WRITING_GROUPS", "WRITING_STEPS", "carry_grasp", "pen_grasp", "writing_task"]
@@ -194,13 +195,8 @@ def writing_task(
     """
     if not duration_scale > 0:
         raise ConfigError(f"duration_scale must be > 0, got {duration_scale!r}")
-    settings = resolve_settings(seed, settings, family, rate, device="prism")
-    layout, rate = synth_layout(layout, settings.rate, task="writing")
-    st = streams(seed)
-    subject = Subject.draw(seed, st.subject)
-    if sensor is None:
-        sensor = FlexiForceModel(noise_std=subject.noise_std)
-    pads = sensor.draw_pads(layout.n_sensors, st.device)
+    ses = prism_session(seed, "writing", settings=settings, family=family, rate=rate, layout=layout, sensor=sensor)
+    settings, layout, rate, st, subject = ses.settings, ses.layout, ses.rate, ses.streams, ses.subject
     rng = st.protocol
     grasps = _draw_grasps(subject, rng)
     phases = _writing_phases(grasps, layout, subject, duration_scale, rng)
@@ -228,8 +224,8 @@ def writing_task(
         bounds=bounds,
         forces=forces,
         subject=subject,
-        sensor=sensor,
-        pads=pads,
+        sensor=ses.sensor,
+        pads=ses.pads,
         noise_rng=st.noise,
         rate=rate,
         settings=settings,
