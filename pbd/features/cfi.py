@@ -45,7 +45,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pbd.errors import LayoutError
+from pbd.errors import LayoutError, shorten
 from pbd.features._threads import single_blas_thread
 from pbd.sensing.layout import SensorLayout
 
@@ -110,16 +110,24 @@ def _lambda(positions: NDArray[np.float64], origin: NDArray[np.float64], radius:
     return 1.0 / float(radius)
 
 
+def _float_array(value: ArrayLike, what: str) -> NDArray[np.float64]:
+    """``value`` as a float64 array; LayoutError naming ``what`` if it is not an array of numbers."""
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise LayoutError(f"{what} must be an array of numbers, got {shorten(value)}") from None
+
+
 def _check_inputs(
     forces: ArrayLike, positions: ArrayLike, torque_origin: ArrayLike | None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    f = np.asarray(forces, dtype=np.float64)
-    p = np.asarray(positions, dtype=np.float64)
+    f = _float_array(forces, "forces [N]")
+    p = _float_array(positions, "positions [m]")
     if p.ndim != 2 or p.shape[1] != 3:
         raise LayoutError(f"positions must be (N, 3) [m], got shape {p.shape}")
     if f.ndim < 2 or f.shape[-2:] != p.shape:
         raise LayoutError(f"forces must be (..., {p.shape[0]}, 3) [N] to match positions {p.shape}, got {f.shape}")
-    o = np.zeros(3) if torque_origin is None else np.asarray(torque_origin, dtype=np.float64)
+    o = np.zeros(3) if torque_origin is None else _float_array(torque_origin, "torque_origin [m]")
     if o.shape != (3,):
         raise LayoutError(f"torque_origin must be 3 numbers [m], got shape {o.shape}")
     return f, p, o
@@ -338,11 +346,11 @@ class CFIBasis:
         torque_origin: ArrayLike | None = None,
         radius: float | None = None,
     ) -> None:
-        p = np.asarray(positions, dtype=np.float64)
-        n = np.asarray(normals, dtype=np.float64)
+        p = _float_array(positions, "positions [m]")
+        n = _float_array(normals, "normals")
         if p.ndim != 2 or p.shape[1] != 3 or n.shape != p.shape:
             raise LayoutError(f"positions and normals must both be (N, 3); got {p.shape} and {n.shape}")
-        o = np.zeros(3) if torque_origin is None else np.asarray(torque_origin, dtype=np.float64)
+        o = np.zeros(3) if torque_origin is None else _float_array(torque_origin, "torque_origin [m]")
         self.positions, self.normals, self.torque_origin = p, n, o
         self.lam = _lambda(p, o, radius)
         self.radius = 1.0 / self.lam
@@ -419,7 +427,7 @@ class CFIBasis:
             return self._cfi(F, out)
 
     def _cfi(self, F: ArrayLike, out: NDArray[np.float64] | None) -> NDArray[np.float64]:
-        F = np.asarray(F, dtype=np.float64)
+        F = _float_array(F, "normal forces [N]")
         if F.ndim < 1 or F.shape[-1] != self.n_sensors:
             raise LayoutError(f"normal forces must be (..., {self.n_sensors}) [N], got shape {F.shape}")
         lead = F.shape[:-1]
