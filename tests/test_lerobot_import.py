@@ -459,3 +459,37 @@ def test_videos_come_back_beside_the_logs(tmp_path, capsys):
         mp4 = tmp_path / "o" / f"episode_{e:06d}.mp4"
         assert imageio_ffmpeg.count_frames_and_secs(str(mp4))[0] == n
         assert abs(float(np.mean(iio.imread(mp4, index=n // 2))) - level) < 10
+
+
+def _small_dataset(root: Path) -> Path:
+    from pbd.lerobot.export import export_lerobot
+    from pbd.logs import DemoLog
+
+    rng = np.random.default_rng(4)
+    layout = grid_layout(["a", "b", "c"], rng)
+    log = DemoLog(np.arange(20) / 10.0, rng.integers(0, 200, (20, 3)).astype(float), layout, meta={"rate": 10.0})
+    export_lerobot([log], root)
+    return root
+
+
+def test_wrongly_typed_pbd_metadata_and_columns_are_format_errors(tmp_path):
+    """Mutations that were a TypeError/ValueError traceback: each is one LogFormatError naming the file."""
+    root = _small_dataset(tmp_path / "ds")
+    meta_path = root / "meta" / "pbd.json"
+    meta = json.loads(meta_path.read_text())
+    meta["readings_feature"] = ["observation.tactile"]  # unhashable: was a TypeError
+    meta_path.write_text(json.dumps(meta))
+    (ep,) = read_lerobot(root)  # falls back to the only tactile candidate
+    assert ep.log.n_frames == 20
+    data = next((root / "data").rglob("*.parquet"))
+    table = pq.read_table(data)
+    i = table.column_names.index("pbd.time")
+    pq.write_table(table.set_column(i, "pbd.time", pa.array(["x"] * table.num_rows)), data)
+    with pytest.raises(LogFormatError, match=r"file-000\.parquet: column 'pbd\.time' holds text values; expected"):
+        read_lerobot(root)
+    episodes = next((root / "meta" / "episodes").rglob("*.parquet"))
+    rows = pq.read_table(episodes)
+    j = rows.column_names.index("episode_index")
+    pq.write_table(rows.set_column(j, "episode_index", pa.array([[0, 1]] * rows.num_rows)), episodes)
+    with pytest.raises(LogFormatError, match=r"meta/episodes: episode row \[0, 1\]: episode_index is \[0, 1\]"):
+        read_lerobot(root)
