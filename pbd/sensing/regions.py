@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 
-from pbd.errors import LayoutError
+from pbd.errors import LayoutError, unknown_choice
 
 __all__ = [
     "DIGITS",
@@ -137,7 +137,7 @@ def expand_region_map(regions: Mapping[str, str], where: str = "[regions]") -> R
     for key, link in regions.items():
         c = canonical_region(key)
         if c is None:
-            raise LayoutError(f"{where}: unknown hand region {key!r}; valid regions: {vocabulary_text()}")
+            raise LayoutError(unknown_choice("hand region", key, [vocabulary_text()], where=where))
         base[c] = link
     out = RegionMap()
     for r in HAND_REGIONS:
