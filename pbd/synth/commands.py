@@ -17,7 +17,7 @@ from pbd.errors import ConfigError
 __all__ = ["register"]
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``synth`` subcommand."""
     p = subparsers.add_parser(
         "synth",

@@ -8,7 +8,6 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 from pbd._command_io import Arg, command_io
 from pbd.cli_args import number
@@ -16,7 +15,7 @@ from pbd.cli_args import number
 __all__ = ["register"]
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add ``view`` to the ``pbd`` parser."""
     p = subparsers.add_parser(
         "view",
