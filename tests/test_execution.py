@@ -288,12 +288,13 @@ def test_default_controller_comes_from_controller_params(setup, monkeypatch):
     sched = build_schedule(setup.seq, setup.targets, setup.hand)
     executor._controller_for(None, setup.scene, setup.targets, sched, {"kp": 0.4}, None)
     assert built["mu"] == 0.5 and built["kp"] == 0.4  # mu from the targets, the rest from ControllerParams
-    assert built["posture"] is sched.initial_posture
+    np.testing.assert_array_equal(built["posture"], sched.initial_posture)  # (stored as a tuple)
     assert built["force_integral_gain"] == ControllerParams().force_integral_gain  # the one default
     executor._controller_for(None, setup.scene, setup.targets, sched, {"mu": 0.7}, 50.0)
     assert built["mu"] == 0.7 and built["force_integral_gain"] == 50.0
     executor._controller_for(None, setup.scene, setup.targets, sched, ControllerParams(kd=0.02), None)
-    assert built["mu"] == 0.6 and built["kd"] == 0.02 and built["posture"] is sched.initial_posture
+    assert built["mu"] == 0.6 and built["kd"] == 0.02
+    np.testing.assert_array_equal(built["posture"], sched.initial_posture)
     with pytest.raises(ConfigError, match="controller_params: unknown controller parameter 'kp_posture'; valid: "):
         executor._controller_for(None, setup.scene, setup.targets, sched, {"kp_posture": 1.0}, None)
 

@@ -8,8 +8,6 @@ import ast
 from collections import defaultdict
 from pathlib import Path
 
-import pytest
-
 import pbd
 
 ROOT = Path(pbd.__file__).parent
@@ -100,7 +98,6 @@ def test_import_cycles_are_found() -> None:
     assert import_cycles({"a": {"b"}, "b": {"c"}}) == []
 
 
-@pytest.mark.xfail(strict=False, reason="passes once issue-16 branches are merged")
 def test_no_import_cycle_between_packages() -> None:
     """Issue 16: the packages of pbd import one way (lazy imports inside functions count; top-level
     modules are their own package)."""
