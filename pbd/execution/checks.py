@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING
 from pbd.errors import ConfigError, SceneError
 
 if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
     from pbd.robot import HandModel, Scene
     from pbd.sensing import SensorLayout
     from pbd.targets import ForceTargets
@@ -111,14 +113,14 @@ def check_layout(demo_layout: SensorLayout | None, scene: Scene) -> None:
         )
 
 
-def _shape(value: object) -> tuple[int, ...]:
+def _shape(value: ArrayLike) -> tuple[int, ...]:
     """``numpy.shape`` of ``value``, numpy imported only when a check needs it (``pbd.pipeline`` stays light)."""
     import numpy as np
 
     return tuple(np.shape(value))
 
 
-def _size(value: object) -> int:
+def _size(value: ArrayLike) -> int:
     """``numpy.size`` of ``value`` (see :func:`_shape`)."""
     import numpy as np
 
