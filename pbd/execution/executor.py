@@ -134,10 +134,9 @@ def execute(
         Shorthand for ``controller_params["force_integral_gain"]``, ``K_i`` [1/s] of the controller's
         integral force feedback (default: :class:`~pbd.control.ControllerParams`'s). It removes the
         steady error that joint friction (MuJoCo ``frictionloss``) leaves under feed-forward force
-        control; measured on the short screw demo with Allegro, steady RMS error 2.4 / 1.6 / 1.3 /
-        1.0 / 1.7 / 20 % for K_i = 50 / 75 / 100 / 130 / 160 / 200 /s: the loop through the stiff
-        contacts and the one-step sensing delay degrades above ~150 /s, far below the delay-free
-        bound ``K_i Δt < 1`` (checked here). Refused with ``controller``.
+        control; too high a gain destabilises the loop through the stiff contacts and the one-step
+        sensing delay, well below the delay-free bound ``K_i Δt < 1`` (checked here; measurements:
+        docs/control.md, "Why ``force_integral_gain`` = 100 /s"). Refused with ``controller``.
     timers : dict, optional
         When given, accumulates wall time [s] per part of the loop: ``"controller"`` (its step),
         ``"qp"`` (the controller's reported QP time), ``"mj_step"``, ``"contacts"`` (reading the

@@ -25,26 +25,21 @@ class TransitionTiming(Params):
         Approach duration [s]: from the current posture to the pre-grasp posture; also the
         duration of an ``open`` phase.
     contact : float
-        Contact-phase duration [s]. On the screw demo with Allegro (prism on a damped hinge), 0.15 s
-        (with a 0.2 s ramp) let the first force ramp swing the prism ~10 deg about its hinge, and it
-        kept turning (~23 deg by the 6th grasp); at the turned grasp the object-frame targets need
-        more than the ring finger's MCP torque (0.74-0.76 N m of J^T f against the QP bound
-        0.64 N m), so the QP commanded the ring 12 % below its target. With 0.4 s / 0.4 s the prism
-        still swings 6-8.5 deg in each ramp but settles back to 1.3-3.1 deg in the holds: 0.25 %
-        force error. Contact >= 0.3 s with ramp >= 0.3 s gives 0.25-1.6 %; contact 0.6 s with ramp
-        0.2 s still 6.3 %.
+        Contact-phase duration [s]; long enough that the first force ramp does not swing the
+        hinged prism out of reach of the ring finger's torque (measurements: docs/execution.md,
+        "Transition timing: ``contact`` and ``ramp``").
     ramp : float
-        Force-ramp duration [s]; 0.2 s kicks the hinged prism even after a full contact phase
-        (contact 0.3 s: ramp 0.2 s 10.9 %, 0.3 s 1.6 %, 0.4 s 0.66 % force error vs target).
+        Force-ramp duration [s]; a shorter ramp kicks the hinged prism even after a full contact
+        phase (measurements: docs/execution.md, "Transition timing: ``contact`` and ``ramp``").
     retract : float
         Retract duration [s]: from the grasp back to the pre-grasp posture.
     pregrasp_offset : float
         How far [m] the pre-grasp posture backs the tips off along the contact normals.
     squeeze : float
         The ``contact`` phase aims the tip centres this far [m] past the surface, so the posture
-        term alone makes contact before the force ramp starts. Larger preloads push the tips across
-        the surface before the force ramp: on the screw demo with Allegro, 3 mm put the thumb off
-        its pad (pads' CFI 17 % from the targets' normal components), 0-0.8 mm gives 2.4-2.5 %.
+        term alone makes contact before the force ramp starts; larger preloads push the tips across
+        the surface before the force ramp (measurements: docs/execution.md, "Pre-grasp squeeze:
+        ``squeeze``").
     min_open : float
         A release opens the hand fully only if the no-contact segment is long enough to also stay
         open this long [s]; otherwise the hand waits at the pre-grasp posture.

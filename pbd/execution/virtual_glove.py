@@ -33,9 +33,8 @@ From contact forces to readings, per frame:
    rounded to an integer (8-bit quantisation). So the region mean (eq. 5.3) is :math:`h_r`, and
    a region force the targets computed from a region mean maps back to that mean.
 
-Cost: one pass over the active contacts and a (R,) -> (N,) gather per frame: ~50 µs per read
-on the 2-core machine (Allegro, 8 contacts), i.e. ~25 µs per 1 kHz control step at 500 Hz, against
-~56 µs for ``mj_step``.
+Cost: one pass over the active contacts and a (R,) -> (N,) gather per frame (measurements:
+docs/glove_execution.md, "Cost of a read").
 """
 
 from __future__ import annotations

@@ -70,8 +70,8 @@ _SUPPORT_BIT = 2  # contype/conaffinity bit of the feet and the support pads (ha
 _FOOT_RADIUS = 0.003
 SUPPORT_SOLREF = (0.02, 1.0)
 """Contact softness of the mug's feet on the support (time constant [s], damping ratio): MuJoCo's
-default, like the fingertips (5 ms and 2 ms made the Allegro reorientation track worse: 2.8 %,
-4.9 % steady RMS against 2.1 %)."""
+default, like the fingertips; stiffer contacts track worse (measurements: docs/glove_execution.md,
+"Why the feet's contact softness")."""
 SUPPORT_FRICTION = 0.8
 """Sliding friction of the feet on the support pads (that of the fingertips)."""
 _PAD_THICKNESS = 0.004

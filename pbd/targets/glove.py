@@ -69,9 +69,9 @@ GLOVE_TIMING: Mapping[str, float] = {"pregrasp_offset": GLOVE_PREGRASP_OFFSET, "
 """The glove path's transition timing, as overrides of the execution's defaults
 (``pbd.execution.schedule.TransitionTiming`` fields: pre-grasp offset [m], contact and force-ramp
 durations [s]). Keeps the short 0.15 s contact / 0.2 s ramp phases: the longer defaults are for the
-hinged prism (see ``TransitionTiming.contact``); on the free mug they lower the round trip (mug
-demo, tactile: 95.2 % -> 90.4 %) without improving the force error (0.47 % -> 0.19 %, both far
-below 2 %). The pre-grasp offset is :data:`GLOVE_PREGRASP_OFFSET`, the one the posture refinement
+hinged prism (see ``TransitionTiming.contact``); on the free mug they lower the round trip without
+improving the force error (measurements: docs/glove_execution.md, "Why the glove path's transition
+timing"). The pre-grasp offset is :data:`GLOVE_PREGRASP_OFFSET`, the one the posture refinement
 keeps clear (:attr:`GloveTargetParams.pregrasp_offset`)."""
 
 
