@@ -3,9 +3,8 @@
 A likelihood criterion over mixture fits (:mod:`pbd.segmentation.model_selection`) measures how
 well K Gaussians describe the *frames*. On the synthetic writing task the eight groups are not
 the most likely 8-component mixture of its frames (ramps and regrasps take components), so no
-price on parameters and switches finds 8 there while finding 2-3 on the screw task (measured on
-the ``tune`` settings family: a per-frame log-likelihood gain of 0.13-0.29 nats for the 7th-9th
-writing components, 0.2-0.7 for the 4th screw component). What the two tasks differ in is how
+price on parameters and switches finds 8 there while finding 2-3 on the screw task (measurements:
+docs/segmentation.md, "K = 'auto' (beyond the paper)"). What the two tasks differ in is how
 many kinds of *held segment* they have. So:
 
 1. **Change points** (ruptures ``Pelt``, cost ``"l2"``): the standardised, compressed features
@@ -19,10 +18,9 @@ many kinds of *held segment* they have. So:
 
 The constants (``block`` = 0.1 s, ``penalty`` = 1, ``separation`` = 2.75 sd,
 ``transition_fraction`` = 0.25) were chosen on the ``tune`` family only (seeds 100-115 of screw
-and writing, and the real F-Scan insole export): on a grid of penalty 0.5/1/2, transition fraction
-0.15/0.25/0.35 and cut 2-3.5 sd, penalty 1 with a cut of 2.75 sd is the one setting that gives
-K = 2-3 on all 16 screw logs and 7-9 on all 16 writing logs (3 sd: writing 15/16; 2.5 sd: screw
-15/16), and K = 2 on the insole. docs/segmentation.md reports them on the ``heldout`` family.
+and writing, and the real F-Scan insole export): the one setting of a grid that gives K = 2-3 on
+every screw log and 7-9 on every writing log (measurements: docs/segmentation.md, "K = 'auto'
+(beyond the paper)"; the ``heldout`` family: "Validation protocol").
 """
 
 from __future__ import annotations

@@ -118,9 +118,9 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         "auto": full covariances for K <= 2 primitives on up to 13 model features (the CFI),
         diagonal otherwise: raw pads (a full 60x60 covariance per primitive has 1830 parameters
         and overfits the no-contact noise), and K >= 3, where a full covariance lets one component
-        stretch along the ramps and the weak holds alike (chosen on the ``tune`` settings family,
-        docs/segmentation.md: screw K = 3 0.875 -> 0.956 mean, writing K = 8 0.808 -> 0.807;
-        K = 2 keeps full covariances, which count more of the ramp frames as the grasp). The
+        stretch along the ramps and the weak holds alike (chosen on the ``tune`` settings family;
+        measurements: docs/segmentation.md, "Validation protocol"; K = 2 keeps full covariances,
+        which count more of the ramp frames as the grasp). The
         path criterion of ``k_selection="criterion"`` compares fits over K and keeps full
         covariances for every K on the CFI (its price on parameters was set for them).
     n_init, max_iter, tol, reg_covar
@@ -131,8 +131,8 @@ class EMSegmenter(ClusterMixin, BaseEstimator):
         Largest K tried by "auto".
     switch_penalty : float
         κ of the K selection criterion (price of one segment boundary in units of log n). Default
-        0: chosen on the ``tune`` settings family (docs/segmentation.md); 1 (the earlier default)
-        picked K = 1 on the real F-Scan insole walk, whose stance and swing alternate 11 times.
+        0: chosen on the ``tune`` settings family; 1 (the earlier default) under-segments the real
+        F-Scan insole walk (measurements: docs/segmentation.md).
     evidence_window : float
         [s] of one independent observation in the K selection criterion (n = T / (rate · w)).
     max_fit_frames : int

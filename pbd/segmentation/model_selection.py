@@ -18,8 +18,8 @@ milliseconds), so the T frames carry the evidence of only n = T / (f · w) indep
 observations, w the ``evidence_window`` (default 0.5 s, the decision window of Faria's tactile
 classifier): the log-likelihood is scaled by n/T and the penalties use log n. Without that
 correction (w = 1 frame) every criterion — BIC, ICL, ours — keeps splitting the non-Gaussian
-CFI cloud of a rotation (measured: K = 7–8 of 8 on the screw task). ``scores`` also list
-plain BIC and the mixture's ICL (BIC + 2 × entropy of the posteriors) for comparison.
+CFI cloud of a rotation (measurements: docs/segmentation.md, "K = 'auto' by the path
+criterion"). ``scores`` also list plain BIC and the mixture's ICL (BIC + 2 × entropy of the posteriors) for comparison.
 """
 
 from __future__ import annotations

@@ -26,9 +26,9 @@ region means place them (:func:`pbd.segmentation.tactile_boundaries.refine_bound
 last contact next to a noncontact class, midway between the hold profiles between two grasps), since
 the levels see onsets late and added (removed) regions early (late). The choices were compared on
 the ``tune`` family of synthetic mug tasks (``python bench/tactile.py --ablation --family tune``,
-figures in docs/tactile.md): counting a whole window's frames as one observation lets the switch
-cost win over short (~1 s) P1 phases; without the boundary placement every boundary keeps a
-systematic offset of 0.015-0.07 s.
+figures in docs/tactile.md, "Boundary placement"): counting a whole window's frames as one
+observation lets the switch cost win over short (~1 s) P1 phases; without the boundary placement
+every boundary keeps a systematic offset.
 
 Primitive ids: class k of ``classes_`` (training labels in natural order, "P2" before "P10") has
 id k, so Faria's "P1".."P7" are ids 0..6 (id = primitive number − 1) whatever the log; the label
