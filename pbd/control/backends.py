@@ -12,9 +12,9 @@ Backends (selected by qpsolvers' solver name):
 
 * ``"daqp"`` (default, fast path) — ``daqp.Model``: dense dual active-set, warm-started from the
   previous active set. Called directly rather than through ``qpsolvers.solve_problem``: the
-  qpsolvers route re-validates and repacks the matrices on every call (≈10 µs measured here against
-  ≈4 µs for ``Model.update`` + ``solve`` on the 12-variable Allegro problem), a large share of a
-  1 kHz control budget. ``bench/controller_step.py`` prints both.
+  qpsolvers route re-validates and repacks the matrices on every call, a large share of a 1 kHz
+  control budget (measurements: docs/control.md, "Solvers: why a fast path";
+  ``bench/controller_step.py`` prints both).
 * ``"osqp"`` (fast path) — persistent ``osqp.OSQP`` problem with a fixed sparsity pattern; each
   step updates ``q``, ``l``, ``u`` and the values ``Ax`` (warm-started ADMM).
 * any other installed qpsolvers name — :class:`QpsolversBackend`, through

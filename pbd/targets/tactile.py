@@ -11,9 +11,9 @@ A tactile primitive says which hand regions press and how hard (``region_levels`
   through the layout's calibration: by default (``region_force="total"``) the sum of its
   elements' gains, the force on the whole region if every element read the mean; ``"mean"``: the
   mean gain, the force on one element reading the mean (with the glove's assumed 50 kPa full
-  scale that is 0.1-4 N per fingertip: below what holding a mug takes, so the balancing QP
-  overrides the pattern and every primitive gets the same forces; measured on the synthetic mug
-  tasks). A fingertip's normal force is the sum over its finger's active regions.
+  scale below what holding a mug takes, so the balancing QP overrides the pattern and every
+  primitive gets the same forces; measurements: docs/targets.md, "Tactile primitives"). A
+  fingertip's normal force is the sum over its finger's active regions.
 * **object**: a cylinder of a mug's size (:class:`pbd.objects.Cylinder`, from the layout's ``object`` when it
   describes one), placed at the robot config's object pose, axis = object z. Each fingertip's
   contact point is on the cylinder in the direction of its default pad on the prism grasp (same
