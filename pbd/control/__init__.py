@@ -1,6 +1,7 @@
 """Grasp-force control: the grasp-force QP (build / solve split), the torque law, fallbacks.
 
-* :func:`optimal_contact_forces` — contact forces applying a wrench within inner friction pyramids.
+* :func:`optimal_contact_forces` — contact forces applying a wrench within inner friction pyramids
+  (point contacts by default, soft-finger contacts with ``contact_model="soft"``).
 * :class:`GraspForceController` — one call per control step: Pinocchio kinematics, a QP over the
   contact forces with torque limits and friction cones, ``τ = g + Σ Jᵀf`` + null-space posture.
   It composes :class:`ContactKinematics`, :class:`ContactForceQP`, :class:`SoftWrenchTerm`,
@@ -26,11 +27,18 @@ from pbd.control.input_error import ControlInputError
 from pbd.control.integral_feedback import IntegralForceFeedback
 from pbd.control.params import ControllerParams
 from pbd.control.ramp import ForceRamp, minimum_jerk
+from pbd.control.soft_finger import (
+    SCENE_TORSIONAL_FRICTION,
+    SoftFingerPyramid,
+    soft_cone_violation,
+    soft_grasp_matrix,
+)
 from pbd.control.soft_wrench import SoftWrenchTerm
 from pbd.control.targets_like import TargetsLike
 from pbd.control.torque_law import TorqueLaw
 
 __all__ = [
+    "SCENE_TORSIONAL_FRICTION",
     "ContactForceQP",
     "ContactForces",
     "ContactKinematics",
@@ -41,6 +49,7 @@ __all__ = [
     "FrictionPyramid",
     "GraspForceController",
     "IntegralForceFeedback",
+    "SoftFingerPyramid",
     "SoftWrenchTerm",
     "TargetsLike",
     "TorqueLaw",
@@ -55,6 +64,8 @@ __all__ = [
     "project_into_cone",
     "scale_into_limits",
     "skew",
+    "soft_cone_violation",
+    "soft_grasp_matrix",
     "solve_grasp_force_problem",
     "tangent_basis",
 ]

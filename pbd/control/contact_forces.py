@@ -25,6 +25,9 @@ class ContactForces(NamedTuple):
         Value of the objective ``‖f − f_ref‖²_W + ε‖f‖²`` at ``forces`` [N²].
     solver:
         Name of the QP solver (qpsolvers naming) that produced ``forces``.
+    moments:
+        ``(M,)`` [N·m] torsional moment of each contact about its normal for soft-finger contacts
+        (``contact_model="soft"``), ``None`` for point contacts.
     """
 
     forces: np.ndarray
@@ -32,6 +35,7 @@ class ContactForces(NamedTuple):
     residual: float
     cost: float
     solver: str
+    moments: np.ndarray | None = None
 
     @property
     def n_contacts(self) -> int:

@@ -12,6 +12,11 @@ with :math:`G` the grasp matrix (:mod:`pbd.control.grasp_matrix`) and the pyrami
 ``qpsolvers.Problem``) is separate from solving it (:func:`solve_grasp_force_problem`, solver named
 explicitly); :func:`optimal_contact_forces` does both.
 
+With ``contact_model="soft"`` each contact also transmits a torsional moment :math:`m_j` about its
+normal (:mod:`pbd.control.soft_finger`): the unknowns are ``x = (f_1, m_1, …, f_M, m_M)`` ``(4M,)``,
+the equality uses the soft-finger grasp matrix and the pyramid rows are those of
+:class:`pbd.control.soft_finger.SoftFingerPyramid`; the default ``"point"`` is the model above.
+
 When the cones cannot produce the wrench, :class:`pbd.errors.InfeasibleTargetError` is raised; it
 carries the problem and the *least-violation* forces: the pyramid-feasible ``f`` minimising
 :math:`\|Gf - w\|^2` (ties broken by the objective), always finite.
@@ -30,9 +35,11 @@ from pbd.control.contact_forces import ContactForces
 from pbd.control.friction import FrictionPyramid
 from pbd.control.grasp_matrix import grasp_matrix
 from pbd.control.input_error import ControlInputError, float_array
-from pbd.errors import InfeasibleTargetError
+from pbd.control.soft_finger import SCENE_TORSIONAL_FRICTION, SoftFingerPyramid, soft_grasp_matrix
+from pbd.errors import InfeasibleTargetError, unknown_choice
 
 __all__ = [
+    "CONTACT_MODELS",
     "build_grasp_force_problem",
     "least_violation_forces",
     "optimal_contact_forces",
@@ -41,6 +48,16 @@ __all__ = [
 
 #: Relative wrench residual above which a returned solution is not accepted as solving ``G f = w``.
 RESIDUAL_TOL = 1e-6
+
+#: Contact models of the grasp-force QP: unknowns per contact (force, then torsional moment).
+CONTACT_MODELS = {"point": 3, "soft": 4}
+
+
+def unknowns_per_contact(contact_model: str, *, where: str = "contact_model") -> int:
+    """3 for ``"point"``, 4 for ``"soft"`` contacts; :class:`ControlInputError` for anything else."""
+    if not isinstance(contact_model, str) or contact_model not in CONTACT_MODELS:
+        raise ControlInputError(unknown_choice("contact model", contact_model, sorted(CONTACT_MODELS), where=where))
+    return CONTACT_MODELS[contact_model]
 
 
 def _as_contacts(positions: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -59,15 +76,15 @@ def _as_contacts(positions: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray
     return p, n
 
 
-def _per_contact_mu(mu: float | np.ndarray, m: int) -> np.ndarray:
+def _per_contact_mu(mu: float | np.ndarray, m: int, name: str = "mu") -> np.ndarray:
     try:
-        mus = np.broadcast_to(float_array(mu, "mu"), (m,)).copy()
+        mus = np.broadcast_to(float_array(mu, name), (m,)).copy()
     except ValueError as exc:  # a shape that does not broadcast to (M,)
         if isinstance(exc, ControlInputError):
             raise
         mus = np.full(m, np.nan)
     if not np.all(np.isfinite(mus) & (mus > 0)):
-        raise ControlInputError(f"mu must be positive and finite (scalar or (M,)={m}), got {mu!r}")
+        raise ControlInputError(f"{name} must be positive and finite (scalar or (M,)={m}), got {mu!r}")
     return mus
 
 
@@ -79,16 +96,16 @@ def _newtons(value: float, name: str) -> float:
         raise ControlInputError(f"{name} must be a number of newtons, got {value!r}") from None
 
 
-def _weights(weights: np.ndarray | None, m: int) -> np.ndarray:
+def _weights(weights: np.ndarray | None, m: int, dim: int = 3) -> np.ndarray:
     if weights is None:
-        return np.ones(3 * m)
+        return np.ones(dim * m)
     w = float_array(weights, "weights")
     if w.shape == (m,):
-        w = np.repeat(w, 3)
-    elif w.shape in ((m, 3), (3 * m,)):
-        w = w.reshape(3 * m)
+        w = np.repeat(w, dim)
+    elif w.shape in ((m, dim), (dim * m,)):
+        w = w.reshape(dim * m)
     else:
-        raise ControlInputError(f"weights must have shape (M,), (M, 3) or (3M,) with M={m}, got {w.shape}")
+        raise ControlInputError(f"weights must have shape (M,), (M, {dim}) or ({dim}M,) with M={m}, got {w.shape}")
     if not np.all(np.isfinite(w) & (w >= 0)):
         raise ControlInputError("weights must be finite and non-negative")
     return w
@@ -107,13 +124,42 @@ def friction_rows(normals: np.ndarray, mu: np.ndarray, facets: int) -> np.ndarra
     return rows.reshape(m * facets, 3 * m)
 
 
-def normal_rows(normals: np.ndarray) -> np.ndarray:
-    """``(M, 3M)`` rows picking the normal components ``n_j · f_j``."""
+def soft_friction_rows(normals: np.ndarray, mu: np.ndarray, gamma: np.ndarray, facets: int) -> np.ndarray:
+    """Block-diagonal soft-finger pyramid constraint matrix ``(M K, 4M)``: ``rows @ x <= 0``."""
     m = normals.shape[0]
-    rows = np.zeros((m, m, 3))
+    blocks = [
+        SoftFingerPyramid(float(mu[j]), float(gamma[j]), facets).facet_rows(normals[j : j + 1])[0] for j in range(m)
+    ]
+    k = blocks[0].shape[0]
+    rows = np.zeros((m, k, m, 4))
+    for j, block in enumerate(blocks):
+        rows[j, :, j, :] = block
+    return rows.reshape(m * k, 4 * m)
+
+
+def normal_rows(normals: np.ndarray, dim: int = 3) -> np.ndarray:
+    """``(M, dim M)`` rows picking the normal components ``n_j · f_j`` (``dim`` unknowns per contact)."""
+    m = normals.shape[0]
+    rows = np.zeros((m, m, dim))
     idx = np.arange(m)
-    rows[idx, idx, :] = normals
-    return rows.reshape(m, 3 * m)
+    rows[idx, idx, :3] = normals
+    return rows.reshape(m, dim * m)
+
+
+def _check_bounds(f_min: float, f_max: float, regularization: float) -> tuple[float, float]:
+    """Validated normal-force bounds ``(f_min, f_max)`` [N] (and ``regularization`` >= 0)."""
+    f_min, f_max = _newtons(f_min, "f_min"), _newtons(f_max, "f_max")
+    if not (np.isfinite(f_min) and f_min >= 0):
+        raise ControlInputError(f"f_min must be finite and >= 0 [N], got {f_min!r}")
+    if np.isnan(f_max):
+        raise ControlInputError("f_max must be a number of newtons (or inf for no bound), got nan")
+    if f_max < f_min:
+        raise InfeasibleTargetError(
+            f"grasp force bounds are empty: f_min={f_min} N > f_max={f_max} N; need f_min <= f_max"
+        )
+    if regularization < 0:
+        raise ControlInputError(f"regularization must be >= 0, got {regularization!r}")
+    return f_min, f_max
 
 
 def build_grasp_force_problem(
@@ -129,6 +175,8 @@ def build_grasp_force_problem(
     weights: np.ndarray | None = None,
     regularization: float = 1e-6,
     origin: np.ndarray | None = None,
+    contact_model: str = "point",
+    gamma: float | np.ndarray = SCENE_TORSIONAL_FRICTION,
 ) -> qpsolvers.Problem:
     r"""Build the grasp-force QP (see module docstring) as a ``qpsolvers.Problem``.
 
@@ -160,6 +208,14 @@ def build_grasp_force_problem(
         ``ε`` ≥ 0, keeps ``P`` positive definite when ``W`` has zeros.
     origin:
         ``(3,)`` [m] point the torques are taken about (default world origin).
+    contact_model:
+        ``"point"`` (default; unknowns ``(3M,)`` forces) or ``"soft"`` (unknowns ``(4M,)``: force
+        and torsional moment [N·m] of each contact; ``reference`` then ``(M, 4)``, ``weights``
+        ``(M,)``, ``(M, 4)`` or ``(4M,)``; see :mod:`pbd.control.soft_finger`).
+    gamma:
+        Torsional friction coefficient(s) [m] of the soft-finger cones, scalar or ``(M,)``
+        (default the scene's, :data:`~pbd.control.soft_finger.SCENE_TORSIONAL_FRICTION`); unused
+        for point contacts.
 
     Returns
     -------
@@ -167,37 +223,33 @@ def build_grasp_force_problem(
     """
     p, n = _as_contacts(positions, normals)
     m = p.shape[0]
+    dim = unknowns_per_contact(contact_model)
     mus = _per_contact_mu(mu, m)
     w = float_array(wrench, "wrench").reshape(-1)
     if w.shape != (6,) or not np.all(np.isfinite(w)):
         raise ControlInputError(f"wrench must be a finite (6,) vector (force, torque), got shape {w.shape}")
-    f_min, f_max = _newtons(f_min, "f_min"), _newtons(f_max, "f_max")
-    if not (np.isfinite(f_min) and f_min >= 0):
-        raise ControlInputError(f"f_min must be finite and >= 0 [N], got {f_min!r}")
-    if np.isnan(f_max):
-        raise ControlInputError("f_max must be a number of newtons (or inf for no bound), got nan")
-    if f_max < f_min:
-        raise InfeasibleTargetError(
-            f"grasp force bounds are empty: f_min={f_min} N > f_max={f_max} N; need f_min <= f_max"
-        )
-    if regularization < 0:
-        raise ControlInputError(f"regularization must be >= 0, got {regularization!r}")
-    wdiag = _weights(weights, m)
-    ref = np.zeros(3 * m) if reference is None else float_array(reference, "reference").reshape(-1)
-    if ref.shape != (3 * m,) or not np.all(np.isfinite(ref)):
-        raise ControlInputError(f"reference must be finite with shape (M, 3)=({m}, 3)")
+    f_min, f_max = _check_bounds(f_min, f_max, regularization)
+    wdiag = _weights(weights, m, dim)
+    ref = np.zeros(dim * m) if reference is None else float_array(reference, "reference").reshape(-1)
+    if ref.shape != (dim * m,) or not np.all(np.isfinite(ref)):
+        raise ControlInputError(f"reference must be finite with shape (M, {dim})=({m}, {dim})")
     if np.any(wdiag + regularization <= 0):
         raise ControlInputError("weights + regularization must be > 0 for every force component")
 
     big_p = np.diag(2.0 * (wdiag + regularization))
     q = -2.0 * wdiag * ref
-    nrows = normal_rows(n)
-    g_rows = [friction_rows(n, mus, facets), -nrows]
-    h_rows = [np.zeros(m * facets), np.full(m, -float(f_min))]
+    nrows = normal_rows(n, dim)
+    if dim == 3:
+        cone_rows, grasp = friction_rows(n, mus, facets), grasp_matrix(p, origin)
+    else:
+        gammas = _per_contact_mu(gamma, m, "gamma")
+        cone_rows, grasp = soft_friction_rows(n, mus, gammas, facets), soft_grasp_matrix(p, n, origin)
+    g_rows = [cone_rows, -nrows]
+    h_rows = [np.zeros(cone_rows.shape[0]), np.full(m, -float(f_min))]
     if np.isfinite(f_max):
         g_rows.append(nrows)
         h_rows.append(np.full(m, float(f_max)))
-    return qpsolvers.Problem(big_p, q, np.vstack(g_rows), np.concatenate(h_rows), grasp_matrix(p, origin), w)
+    return qpsolvers.Problem(big_p, q, np.vstack(g_rows), np.concatenate(h_rows), grasp, w)
 
 
 def _check_solver(solver: str) -> None:
@@ -267,6 +319,7 @@ def solve_grasp_force_problem(
     solver: str = "daqp",
     initvals: np.ndarray | None = None,
     cost_offset: float = 0.0,
+    contact_model: str = "point",
 ) -> ContactForces:
     """Solve a problem from :func:`build_grasp_force_problem` with the solver named.
 
@@ -281,21 +334,32 @@ def solve_grasp_force_problem(
         ``(3M,)`` warm-start guess (used by solvers that support it).
     cost_offset:
         Constant added to the QP objective to report the full cost (``‖f_ref‖²_W``).
+    contact_model:
+        The model the problem was built with (``"point"`` or ``"soft"``); with ``"soft"`` the
+        result's ``moments`` ``(M,)`` [N·m] hold the torsional moments.
 
     Raises
     ------
     InfeasibleTargetError
         The solver found no solution, or its wrench residual exceeds ``1e-6·max(1, ‖w‖_∞)``; the
-        error carries ``problem`` and ``best_effort`` = least-violation forces ``(M, 3)`` [N].
+        error carries ``problem`` and ``best_effort`` = least-violation forces ``(M, 3)`` [N] (for
+        soft contacts without their moments).
     """
     _check_solver(solver)
     g, h, _, b = _parts(problem)
-    m = problem.P.shape[0] // 3
+    dim = unknowns_per_contact(contact_model)
+    m = problem.P.shape[0] // dim
     x = _solve(problem, solver, initvals)
     tol = RESIDUAL_TOL * max(1.0, float(np.max(np.abs(b))))
     if x is not None and _residual(problem, x) <= tol and np.all(g @ x <= h + 1e-6):
+        xs = x.reshape(m, dim)
         return ContactForces(
-            x.reshape(m, 3), "optimal", _residual(problem, x), _objective(problem, x) + cost_offset, solver
+            xs[:, :3] if dim == 4 else xs,
+            "optimal",
+            _residual(problem, x),
+            _objective(problem, x) + cost_offset,
+            solver,
+            xs[:, 3].copy() if dim == 4 else None,
         )
     best = least_violation_forces(problem, solver=solver)
     if best is None:
@@ -312,7 +376,7 @@ def solve_grasp_force_problem(
         f"friction pyramids and normal-force bounds (solver {solver!r}); the closest achievable wrench "
         f"misses it by {res:.4g} (max abs); add contacts, raise mu or f_max, or lower the wrench",
         problem=problem,
-        best_effort=best.reshape(m, 3),
+        best_effort=best.reshape(m, dim)[:, :3],
     )
 
 
@@ -330,11 +394,14 @@ def optimal_contact_forces(
     solver: str = "daqp",
     regularization: float = 1e-6,
     origin: np.ndarray | None = None,
+    contact_model: str = "point",
+    gamma: float | np.ndarray = SCENE_TORSIONAL_FRICTION,
 ) -> ContactForces:
     """Contact forces ``(M, 3)`` [N] applying ``wrench`` within inner friction pyramids.
 
     Builds the QP with :func:`build_grasp_force_problem` (same parameters) and solves it with
-    :func:`solve_grasp_force_problem`.
+    :func:`solve_grasp_force_problem`. With ``contact_model="soft"`` the result's ``moments``
+    ``(M,)`` [N·m] are the torsional moments (within the soft-finger pyramids of ``mu``, ``gamma``).
 
     Raises
     ------
@@ -354,8 +421,11 @@ def optimal_contact_forces(
         weights=weights,
         regularization=regularization,
         origin=origin,
+        contact_model=contact_model,
+        gamma=gamma,
     )
     m = np.asarray(positions).shape[0]
-    ref = np.zeros(3 * m) if reference is None else np.asarray(reference, dtype=float).reshape(-1)
-    offset = float(ref @ (_weights(weights, m) * ref))
-    return solve_grasp_force_problem(problem, solver=solver, cost_offset=offset)
+    dim = CONTACT_MODELS[contact_model]
+    ref = np.zeros(dim * m) if reference is None else np.asarray(reference, dtype=float).reshape(-1)
+    offset = float(ref @ (_weights(weights, m, dim) * ref))
+    return solve_grasp_force_problem(problem, solver=solver, cost_offset=offset, contact_model=contact_model)
