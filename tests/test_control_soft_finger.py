@@ -201,3 +201,18 @@ def test_bad_soft_inputs_are_pbd_errors():
         optimal_contact_forces(p, n, 0.6, w, contact_model="soft", reference=np.zeros((2, 3)))
     with pytest.raises(ConfigError, match="gamma must be a positive finite number"):
         SoftFingerPyramid(0.6, -1.0)
+
+
+def test_controller_params_contact_model_is_validated_and_point_by_default():
+    from pbd.control import ControllerParams, GraspForceController
+    from pbd.robot import load_hand
+
+    assert ControllerParams().contact_model == "point"
+    assert ControllerParams(contact_model="soft").contact_model == "soft"
+    with pytest.raises(
+        ConfigError, match=r"ControllerParams.contact_model: unknown contact model 'flat'; valid: point, soft"
+    ):
+        ControllerParams(contact_model="flat")
+    # the closed-loop controller models point contacts only (for now): it says so instead of ignoring it
+    with pytest.raises(ConfigError, match="not supported by GraspForceController"):
+        GraspForceController(load_hand("allegro_right"), contact_model="soft")

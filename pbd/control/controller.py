@@ -67,7 +67,7 @@ from pbd.control.soft_wrench import SoftWrenchTerm
 from pbd.control.step_record import ControllerStep
 from pbd.control.targets_like import TargetsLike
 from pbd.control.torque_law import TorqueLaw, per_joint
-from pbd.errors import shorten
+from pbd.errors import ConfigError, shorten
 
 if TYPE_CHECKING:
     from pbd.robot.hand_model import HandModel
@@ -152,6 +152,11 @@ class GraspForceController:
         **overrides: Any,
     ) -> None:
         self.params = p = _resolve_params(params, overrides)
+        if p.contact_model != "point":
+            raise ConfigError(
+                f"ControllerParams.contact_model={p.contact_model!r} is not supported by GraspForceController yet "
+                "(point contacts only); soft-finger contacts: pbd.control.optimal_contact_forces(contact_model='soft')"
+            )
         self.hand = hand
         self.model = hand.model
         self.n_joints = n = int(self.model.nv)

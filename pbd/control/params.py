@@ -9,8 +9,9 @@ from typing import ClassVar
 import numpy as np
 
 from pbd.control.backends import check_solver
+from pbd.control.gfo import CONTACT_MODELS
 from pbd.control.input_error import ControlInputError
-from pbd.errors import ConfigError, shorten
+from pbd.errors import ConfigError, shorten, unknown_choice
 from pbd.params import Params, check_number
 
 __all__ = ["ControllerParams"]
@@ -31,6 +32,11 @@ class ControllerParams(Params):
         Friction coefficient the QP assumes (> 0; true cone, the QP uses its inner pyramid).
     facets : int
         Sides of each inner friction pyramid (>= 3).
+    contact_model : str
+        ``"point"`` (default: point contacts with friction, the model the force targets use) or
+        ``"soft"`` (soft-finger contacts with a torsional moment, :mod:`pbd.control.soft_finger`;
+        supported by the standalone :func:`~pbd.control.optimal_contact_forces`, not yet by the
+        closed-loop controller, which rejects it).
     f_min, f_max : float [N]
         Normal-force bounds of an active contact (0 <= f_min <= f_max; f_max may be inf).
     solver : str
@@ -79,6 +85,7 @@ class ControllerParams(Params):
 
     mu: float = 0.6
     facets: int = 8
+    contact_model: str = "point"
     f_min: float = 0.0
     f_max: float = math.inf
     solver: str = "daqp"
@@ -115,6 +122,12 @@ class ControllerParams(Params):
     def _validate(self) -> None:
         check_number(self, "mu", low=0.0, low_open=True)
         check_number(self, "facets", low=3, integer=True)
+        if not isinstance(self.contact_model, str) or self.contact_model not in CONTACT_MODELS:
+            raise ConfigError(
+                unknown_choice(
+                    "contact model", self.contact_model, sorted(CONTACT_MODELS), where="ControllerParams.contact_model"
+                )
+            )
         check_number(self, "f_min", low=0.0)
         check_number(self, "f_max", low=0.0, allow_inf=True)
         if not self.f_min <= self.f_max:
