@@ -216,3 +216,14 @@ def test_controller_params_contact_model_is_validated_and_point_by_default():
     # the closed-loop controller models point contacts only (for now): it says so instead of ignoring it
     with pytest.raises(ConfigError, match="not supported by GraspForceController"):
         GraspForceController(load_hand("allegro_right"), contact_model="soft")
+
+
+def test_solving_with_the_wrong_contact_model_is_a_pbd_error():
+    from pbd.control import build_grasp_force_problem, solve_grasp_force_problem
+
+    p = np.array([[-0.03, 0.0, 0.0], [0.03, 0.0, 0.0], [0.0, 0.03, 0.0]])
+    n = -p / np.linalg.norm(p, axis=1, keepdims=True)
+    problem = build_grasp_force_problem(p, n, 0.6, np.zeros(6), contact_model="soft")  # 12 unknowns
+    assert problem.P.shape == (12, 12)
+    with pytest.raises(ConfigError, match="not 3 per contact"):
+        solve_grasp_force_problem(build_grasp_force_problem(p[:2], n[:2], 0.6, np.zeros(6), contact_model="soft"))

@@ -348,6 +348,11 @@ def solve_grasp_force_problem(
     _check_solver(solver)
     g, h, _, b = _parts(problem)
     dim = unknowns_per_contact(contact_model)
+    if problem.P.shape[0] % dim:
+        raise ControlInputError(
+            f"the problem has {problem.P.shape[0]} unknowns, not {dim} per contact: build it with "
+            f"build_grasp_force_problem(..., contact_model={contact_model!r})"
+        )
     m = problem.P.shape[0] // dim
     x = _solve(problem, solver, initvals)
     tol = RESIDUAL_TOL * max(1.0, float(np.max(np.abs(b))))
