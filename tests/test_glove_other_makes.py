@@ -53,11 +53,11 @@ def test_user_glove_is_recognised_as_hand_mounted_from_its_regions() -> None:
     assert {canonical_region(r) for r in lay.region_names} <= set(HAND_REGIONS)
     setup = DemoSetup.of(lay)
     assert setup.mount == "hand" and setup.held == "mug" and setup.shape.radius == pytest.approx(0.041)
-    with pytest.raises(LayoutError, match="not known; valid"):
+    with pytest.raises(LayoutError, match="unknown held object 'teapot'; valid: mug"):
         DemoSetup.of(lay, held="teapot")
     bad = lay.to_dict()
     bad["sensors"][3]["region"] = "index_knuckle"
-    with pytest.raises(LayoutError, match=r"index_knuckle.*valid regions: thumb_\{distal,proximal,metacarpal\}"):
+    with pytest.raises(LayoutError, match=r"unknown hand region 'index_knuckle'; valid: thumb_\{distal,proximal,metacarpal\}"):
         sensor_mount(SensorLayout.from_dict(bad))
     from pbd.sensing import matsuo_prism
 

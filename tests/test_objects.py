@@ -233,7 +233,7 @@ def test_explicit_object_that_misses_the_pads_is_refused() -> None:
     with pytest.raises(LayoutError, match="not on the surface"):
         object_of_layout(SensorLayout.from_dict(d))
     d["object"] = {"kind": "torus"}
-    with pytest.raises(LayoutError, match="valid kinds"):
+    with pytest.raises(LayoutError, match=r"unknown object kind 'torus'; valid: prism, hexagonal_prism, .*mesh"):
         object_of_layout(SensorLayout.from_dict(d))
 
 
@@ -246,7 +246,7 @@ def test_sensor_mount_from_regions_and_explicit_keys() -> None:
     assert sensor_mount(matsuo_prism()) == "object"
     d["sensors"][0]["region"] = "palm_thenar"
     d["sensors"][1]["region"] = "knuckle"
-    with pytest.raises(LayoutError, match=r"knuckle.*valid regions"):
+    with pytest.raises(LayoutError, match=r"unknown hand region 'knuckle'; valid: thumb_"):
         sensor_mount(SensorLayout.from_dict(d))
     assert is_hand_mounted(SensorLayout.from_dict(d))
     # a glove whose object entry describes the held mug stays hand-mounted

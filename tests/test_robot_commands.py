@@ -22,7 +22,7 @@ def test_render_robot_scene(tmp_path, capsys: pytest.CaptureFixture[str]) -> Non
 
 def test_render_errors(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["render", "no_such_robot", "--out", str(tmp_path / "x.png")]) == 2
-    assert "known robots" in capsys.readouterr().err
+    assert "unknown robot 'no_such_robot'; valid: allegro_left, allegro_right" in capsys.readouterr().err
     assert main(["render", "trifinger", "--posture", "fist", "--out", str(tmp_path / "x.png")]) == 2
     assert "postures" in capsys.readouterr().err
 

@@ -43,7 +43,7 @@ def test_path_to_toml_accepted(tmp_path) -> None:
 
 
 def test_errors(tmp_path) -> None:
-    with pytest.raises(RobotModelError, match="known robots"):
+    with pytest.raises(RobotModelError, match=r"unknown robot 'atlas'; valid: .*allegro_right.*\(or give a path to a \.toml\)"):
         load_robot_config("atlas")
     bad = tmp_path / "bad.toml"
     bad.write_text("name = [unclosed")
@@ -60,7 +60,7 @@ def test_errors(tmp_path) -> None:
             )
         )
     # thumb_tip is an alias of thumb_distal (pbd.sensing.regions); an unknown name lists the vocabulary
-    with pytest.raises(ConfigError, match=r"unknown hand regions \['thumb_knuckle'\]; valid regions: thumb_"):
+    with pytest.raises(ConfigError, match=r"\[regions\]: unknown hand region 'thumb_knuckle'; valid: thumb_"):
         load_robot_config(_variant(tmp_path, 'thumb_distal = "finger0_tip"', 'thumb_knuckle = "finger0_tip"'))
     with pytest.raises(ConfigError, match="tip_radius"):
         load_robot_config(_variant(tmp_path, "tip_radius = 0.010", "tip_radius = -1"))

@@ -122,7 +122,7 @@ def test_allegro_inertias_balanced_identically() -> None:
 
 
 def test_unknown_robot_lists_known() -> None:
-    with pytest.raises(RobotModelError, match=r"known robots: .*allegro_right"):
+    with pytest.raises(RobotModelError, match=r"unknown robot 'no_such_hand'; valid: .*allegro_right"):
         load_hand("no_such_hand")
 
 

@@ -130,7 +130,7 @@ def test_every_replica_builder_takes_the_same_options() -> None:
         for fixture in FIXTURES:
             replica = build(fixture=fixture, hinge_damping=0.02, friction=(0.5, 0.01, 0.0))
             assert replica.joint == {"free": "object_free", "hinge": "object_hinge", "fixed": None}[fixture]
-    assert messages == {"unknown object fixture 'glued'; valid: ['free', 'hinge', 'fixed']"}
+    assert messages == {"unknown object fixture 'glued'; valid: free, hinge, fixed"}
     assert ReplicaOptions().fixture == "free" and ReplicaOptions().hinge_damping == 0.005
 
 

@@ -26,7 +26,7 @@ from typing import Any, TypedDict
 import numpy as np
 from numpy.typing import NDArray
 
-from pbd.errors import LayoutError
+from pbd.errors import LayoutError, unknown_choice
 from pbd.objects.box import Box
 from pbd.objects.cylinder import Cylinder
 from pbd.objects.hull import convex_hull
@@ -151,7 +151,7 @@ def object_from_dict(obj: dict[str, Any], layout: SensorLayout | None = None, *,
         if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3 or f.min() < 0 or f.max() >= len(v):
             raise LayoutError(f"{where}: object mesh vertices must be (V, 3) and faces (F, 3) indices into them")
         return MeshShape(vertices=v, faces=f, file=obj.get("file"), mass=mass, name=name)
-    raise LayoutError(f"{where}: object kind {kind!r} is not a solid; valid kinds: {list(OBJECT_KINDS)}")
+    raise LayoutError(unknown_choice("object kind", kind, OBJECT_KINDS, where=where))
 
 
 def object_of_layout(layout: SensorLayout, *, check: bool = True) -> ObjectShape:
@@ -166,7 +166,7 @@ def object_of_layout(layout: SensorLayout, *, check: bool = True) -> ObjectShape
         return infer_object(layout)
     if kind not in OBJECT_KINDS:
         raise LayoutError(
-            f"{where}: object kind {kind!r} is not a solid; valid kinds: {list(OBJECT_KINDS)} "
+            f"{unknown_choice('object kind', kind, OBJECT_KINDS, where=where)} "
             "(or no kind: the object is inferred from the pads)"
         )
     shape = object_from_dict(obj, layout, where=where)

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pbd.errors import LayoutError, SceneError
+from pbd.errors import LayoutError, SceneError, unknown_choice
 from pbd.objects.cylinder import Cylinder
 from pbd.objects.mount import is_hand_mounted
 from pbd.sensing.layout import SensorLayout
@@ -101,7 +101,7 @@ def held_object_name(layout: SensorLayout, override: str | None = None) -> str:
     obj = getattr(layout, "object", None) or {}
     held = override or obj.get("held") or "mug"
     if held not in HELD_OBJECTS:
-        raise LayoutError(f"held object {held!r} is not known; valid: {sorted(HELD_OBJECTS)}")
+        raise LayoutError(unknown_choice("held object", held, sorted(HELD_OBJECTS)))
     return str(held)
 
 

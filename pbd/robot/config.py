@@ -335,7 +335,7 @@ def _regions(raw: dict[str, Any], where: str) -> dict[str, str]:
         raise ConfigError(f"{where} [regions]: expected a table glove region -> link name")
     unknown = sorted(r for r in regions if canonical_region(r) is None)
     if unknown:
-        raise ConfigError(f"{where} [regions]: unknown hand regions {unknown}; valid regions: {vocabulary_text()}")
+        raise ConfigError(unknown_choice("hand region", unknown, [vocabulary_text()], where=f"{where} [regions]"))
     return {str(k): str(v) for k, v in regions.items()}
 
 
@@ -423,5 +423,5 @@ def load_robot_config(name_or_path: str | Path) -> RobotConfig:
     if not paths:
         raise RobotModelError(f"unknown robot {text!r}: {no_robots_message()}")
     if text not in paths:
-        raise RobotModelError(f"unknown robot {text!r}; known robots: {sorted(paths)} (or give a path to a .toml)")
+        raise RobotModelError(f"{unknown_choice('robot', text, sorted(paths))} (or give a path to a .toml)")
     return parse_robot_config(paths[text])

@@ -95,8 +95,7 @@ class ObjectReplica:
 def check_fixture(fixture: str) -> str:
     """``fixture`` if it is one of :data:`FIXTURES`; SceneError listing them otherwise."""
     if fixture not in FIXTURES:
-        # the valid fixtures shown as one list, the form of this message that callers match on
-        raise SceneError(unknown_choice("object fixture", fixture, [list(FIXTURES)]))
+        raise SceneError(unknown_choice("object fixture", fixture, FIXTURES))
     return fixture
 
 

@@ -96,10 +96,8 @@ def check_hand_regions(layout_name: str, regions: Iterable[str | None]) -> tuple
         out.append(c or "")
     if unknown:
         shown = sorted({str(u) for u in unknown})
-        raise LayoutError(
-            f"layout {layout_name!r}: hand-mounted sensors with regions {shown[:8]} not in the hand-region "
-            f"vocabulary; valid regions: {vocabulary_text()}"
-        )
+        where = f"layout {layout_name!r} (hand-mounted sensors)"
+        raise LayoutError(unknown_choice("hand region", shown[:8], [vocabulary_text()], where=where))
     return tuple(out)
 
 
