@@ -73,7 +73,7 @@ def test_spec_explicit_items_and_errors(tmp_path):
     with pytest.raises(ConfigError, match="matches no file"):
         load_spec(bad)
     bad.write_text('inputs = "logs/*.h5"\n[sweep]\nrobots = ["a"]\n')
-    with pytest.raises(ConfigError, match=r"unknown parameter\(s\) \['robots'\]"):
+    with pytest.raises(ConfigError, match=r"unknown parameter 'robots'; valid: .*k, .*controller, input"):
         load_spec(bad)
     bad.write_text('inputs = "logs/*.h5"\n[sweep]\nk = []\n')
     with pytest.raises(ConfigError, match="empty list"):
@@ -231,10 +231,10 @@ def test_pipeline_values_checked_before_any_item_runs(tmp_path):
     (logs / "s00.h5").write_bytes(b"x")
     bad = tmp_path / "bad.toml"
     for body, match in (
-        ('robot = ["alegro_right"]', r"unknown robot 'alegro_right'; known robots: \[.*'trifinger'"),
+        ('robot = ["alegro_right"]', r"unknown robot 'alegro_right'; valid: .*trifinger.* \(or a \.toml path\)"),
         ("k = [0]", r"k must be a positive integer or \"auto\", got 0"),
         ("k = [true]", "got True"),
-        ('method = ["CFI"]', "method must be one of cfi, raw, tactile, got 'CFI'"),
+        ('method = ["CFI"]', "unknown method 'CFI'; valid: cfi, raw, tactile"),
     ):
         bad.write_text(f'inputs = "logs/*.h5"\n[sweep]\n{body}\n')
         with pytest.raises(ConfigError, match=match):
@@ -282,7 +282,9 @@ def test_a_spec_never_imports_the_module_it_names(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(tmp_path))
     for runner in ("evil_runner:run", "os:system", "pipeline_x"):
         path = _spec(tmp_path, n_logs=1, runner=runner)
-        with pytest.raises(ConfigError, match=r"is not a registered runner; known runners: .*'pipeline'"):
+        with pytest.raises(
+            ConfigError, match=rf"unknown runner '{runner}'; valid: .*pipeline.* \(a spec never imports code"
+        ):
             load_spec(path)
     assert not (tmp_path / "imported.marker").exists()
     # registered by the person running the batch (environment or Python), the same name is accepted

@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 import re
 
-from pbd.errors import ConfigError
+from pbd.errors import ConfigError, unknown_choice
 
 __all__ = ["DEFAULT_RUNNER", "known_runners", "register_runner", "runner_target"]
 
@@ -59,9 +59,7 @@ def runner_target(value: object, where: str) -> str:
             return runners[value]
         if value in runners.values():  # the target string of a registered runner
             return value
-    from pbd.errors import shorten
-
     raise ConfigError(
-        f"{where}: runner {shorten(value)} is not a registered runner; known runners: {sorted(runners)} "
-        f"(a spec never imports code: register your own with pbd.batch.register_runner or {ENV}=name=module:function)"
+        f"{unknown_choice('runner', value, sorted(runners), where=where)} (a spec never imports code: "
+        f"register your own with pbd.batch.register_runner or {ENV}=name=module:function)"
     )

@@ -139,7 +139,7 @@ def _check_params(params: dict[str, Any], where: str) -> dict[str, Any]:
     unknown = set(params) - set(PIPELINE_KEYS) - {"controller", "input"}
     if unknown:
         raise ConfigError(
-            f"{where}: unknown parameter(s) {sorted(unknown)}; valid: {[*PIPELINE_KEYS, 'controller', 'input']}"
+            unknown_choice("parameter", sorted(unknown), [*PIPELINE_KEYS, "controller", "input"], where=where)
         )
     if "controller" in params and not isinstance(params["controller"], dict):
         raise ConfigError(f"{where}: 'controller' must be a table of controller parameters")
@@ -153,7 +153,7 @@ def _check_pipeline_values(params: dict[str, Any], where: str) -> None:
         raise ConfigError(f'{where}: k must be a positive integer or "auto", got {shorten(k)}')
     method = params.get("method", "cfi")
     if method not in ("cfi", "raw", "tactile"):
-        raise ConfigError(f"{where}: method must be one of cfi, raw, tactile, got {shorten(method)}")
+        raise ConfigError(unknown_choice("method", method, ("cfi", "raw", "tactile"), where=where))
     robot = params.get("robot")
     if robot is not None:
         if not isinstance(robot, str):
@@ -163,7 +163,7 @@ def _check_pipeline_values(params: dict[str, Any], where: str) -> None:
 
             names = known_robots()
             if names and robot not in names:
-                raise ConfigError(f"{where}: unknown robot {shorten(robot)}; known robots: {names} (or a .toml path)")
+                raise ConfigError(f"{unknown_choice('robot', robot, names, where=where)} (or a .toml path)")
 
 
 def _check_controller_keys(raw: dict[str, Any], where: str) -> None:
