@@ -192,7 +192,7 @@ def test_layout_command(tmp_path, capsys):
     d = json.loads(capsys.readouterr().out)
     assert d["schema"] == "pbd.layout/1" and len(d["sensors"]) == 60
     msg = _fail(capsys, ["layout", "hexapod"])
-    assert "unknown layout 'hexapod'; give one of prism, glove" in msg
+    assert "unknown layout 'hexapod'; valid: prism, glove (or a layout .json file or a .h5 log)" in msg
     out = tmp_path / "copy.json"
     assert main(["layout", "prism", "-o", str(out)]) == 0
     assert "r = 95.9 mm" in capsys.readouterr().out
@@ -277,4 +277,4 @@ def test_import_csv_layout_may_be_a_reference_device_name(tmp_path, capsys):
     assert load(out).layout == matsuo_prism()
     capsys.readouterr()
     msg = _fail(capsys, ["import", "csv", p, "--layout", "prsm", "-o", tmp_path / "o.h5"])
-    assert "unknown layout 'prsm'; give one of prism, glove" in msg
+    assert "unknown layout 'prsm'; valid: prism, glove (or a layout .json file or a .h5 log)" in msg

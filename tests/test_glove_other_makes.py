@@ -57,7 +57,9 @@ def test_user_glove_is_recognised_as_hand_mounted_from_its_regions() -> None:
         DemoSetup.of(lay, held="teapot")
     bad = lay.to_dict()
     bad["sensors"][3]["region"] = "index_knuckle"
-    with pytest.raises(LayoutError, match=r"unknown hand region 'index_knuckle'; valid: thumb_\{distal,proximal,metacarpal\}"):
+    with pytest.raises(
+        LayoutError, match=r"unknown hand region 'index_knuckle'; valid: thumb_\{distal,proximal,metacarpal\}"
+    ):
         sensor_mount(SensorLayout.from_dict(bad))
     from pbd.sensing import matsuo_prism
 

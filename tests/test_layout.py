@@ -77,14 +77,14 @@ def test_calibration_round_trip():
     [
         (lambda d: d.pop("sensors"), "missing key 'sensors'"),
         (lambda d: d.pop("name"), "missing key 'name'"),
-        (lambda d: d.update(colour="red"), "unknown keys ['colour']"),
+        (lambda d: d.update(colour="red"), "unknown key 'colour'; valid: calibration, "),
         (lambda d: d.update(schema="pbd.layout/9"), "schema 'pbd.layout/9' is not supported"),
         (lambda d: d.update(sensors=[]), "'sensors' must be a non-empty list"),
         (lambda d: d["sensors"][1].update(name="s01"), "sensor name 's01' used twice (sensors 0 and 1)"),
         (lambda d: d["sensors"][1].update(normal=[0, 2, 0]), "sensor 's02' normal [0.0, 2.0, 0.0] has length 2"),
         (lambda d: d["sensors"][2].update(position=[0, 0]), "sensor 's03' position: expected 3 finite numbers"),
         (lambda d: d["sensors"][0].pop("normal"), "sensors[0]: missing key 'normal'"),
-        (lambda d: d["sensors"][0].update(pressure=1), "sensors[0]: unknown keys ['pressure']"),
+        (lambda d: d["sensors"][0].update(pressure=1), "sensors[0]: unknown key 'pressure'; valid: name, "),
         (lambda d: d.update(saturation=-5), "saturation: expected a positive finite number or null, got -5"),
         (lambda d: d.update(saturation="high"), "saturation: expected a positive finite number or null, got 'high'"),
         (lambda d: d.update(name=None), "name: expected a non-empty string, got None"),
@@ -163,7 +163,7 @@ def test_binary_file_is_a_layout_error(tmp_path):
 @pytest.mark.parametrize(
     ("edit", "expected"),
     [
-        ({"calibration": {"gain": 1.0, "ofset": 2.0}}, r"calibration: unknown keys \['ofset'\]; valid keys are gain"),
+        ({"calibration": {"gain": 1.0, "ofset": 2.0}}, r"calibration: unknown key 'ofset'; valid: gain, offset"),
         ({"calibration": {"gain": "high"}}, "calibration gain and offset must be numbers"),
         ({"object": "prism"}, "object must be a JSON object"),
     ],

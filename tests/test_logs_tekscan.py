@@ -244,7 +244,9 @@ def test_units_and_calibration(tmp_path):
     np.testing.assert_allclose(log.layout.to_newtons(log.readings)[0], np.arange(1, 7) * 10 * 9.80665 / 2000)
     p = tmp_path / "odd.asf"
     p.write_text(_export([["1,2,3", "4,5,6"]], units="furlongs"))
-    with pytest.raises(LogFormatError, match=r"odd\.asf:11: UNITS 'furlongs' not supported; valid: raw, a pressure"):
+    with pytest.raises(
+        LogFormatError, match=r"odd\.asf:11: unknown UNITS 'furlongs'; valid: raw, a pressure \(.*\), a force \("
+    ):
         import_tekscan(p)
 
 

@@ -43,7 +43,9 @@ def test_path_to_toml_accepted(tmp_path) -> None:
 
 
 def test_errors(tmp_path) -> None:
-    with pytest.raises(RobotModelError, match=r"unknown robot 'atlas'; valid: .*allegro_right.*\(or give a path to a \.toml\)"):
+    with pytest.raises(
+        RobotModelError, match=r"unknown robot 'atlas'; valid: .*allegro_right.*\(or give a path to a \.toml\)"
+    ):
         load_robot_config("atlas")
     bad = tmp_path / "bad.toml"
     bad.write_text("name = [unclosed")

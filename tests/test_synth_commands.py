@@ -47,12 +47,18 @@ def test_write_refuse_force(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["synth", "nosuch", "-o", "x.h5"], "valid tasks are screw, writing"),
+        (["synth", "nosuch", "-o", "x.h5"], "unknown synth task 'nosuch'; valid: screw, writing"),
         (["synth", "screw"], "-o OUT.h5"),
         (["synth"], "--list"),
         (["synth", "screw", "--duration-scale", "-1", "-o", "x.h5"], "--duration-scale: expected a finite number > 0"),
-        (["synth", "writing", "--repeats", "2", "-o", "x.h5"], "unknown option(s) ['repeats']"),
-        (["synth", "mug-displacement", "--duration-scale", "2", "-o", "x.h5"], "unknown option(s)"),
+        (
+            ["synth", "writing", "--repeats", "2", "-o", "x.h5"],
+            "synth task 'writing': unknown option 'repeats'; valid: ",
+        ),
+        (
+            ["synth", "mug-displacement", "--duration-scale", "2", "-o", "x.h5"],
+            "unknown option 'duration_scale'; valid: ",
+        ),
         (["synth", "screw", "--repeats", "0", "-o", "x.h5"], "--repeats: expected a whole number >= 1"),
     ],
 )

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pbd.errors import ConfigError
+from pbd.errors import ConfigError, unknown_choice
 
 if TYPE_CHECKING:
     from pbd.sensing.layout import SensorLayout
@@ -38,5 +38,5 @@ def reference_layout(name_or_path: str) -> SensorLayout:
 
         return SensorLayout.load_json(p)
     raise ConfigError(
-        f"unknown layout {name_or_path!r}; give one of {', '.join(REFERENCE_LAYOUTS)}, a layout .json file or a .h5 log"
+        f"{unknown_choice('layout', str(name_or_path), REFERENCE_LAYOUTS)} (or a layout .json file or a .h5 log)"
     )

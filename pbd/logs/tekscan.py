@@ -41,7 +41,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from pbd.errors import LogFormatError, shorten
+from pbd.errors import LogFormatError, shorten, unknown_choice
 from pbd.logs.csv_import import remap_frame_error
 from pbd.logs.demo_log import DemoLog
 from pbd.sensing.layout import Calibration, SensorLayout
@@ -318,10 +318,8 @@ def _units(
         return "N", factor, sat, None
     if u in FORCE_UNITS:
         return "N", FORCE_UNITS[u], None, None
-    raise LogFormatError(
-        f"{where}:{line_of.get('UNITS', 0)}: UNITS {shorten(units)} not supported; valid: raw, a pressure "
-        f"({', '.join(sorted(PRESSURE_UNITS))}) or a force ({', '.join(sorted(FORCE_UNITS))})"
-    )
+    valid = ["raw", f"a pressure ({', '.join(sorted(PRESSURE_UNITS))})", f"a force ({', '.join(sorted(FORCE_UNITS))})"]
+    raise LogFormatError(unknown_choice("UNITS", units, valid, where=f"{where}:{line_of.get('UNITS', 0)}"))
 
 
 def import_tekscan(path: str | os.PathLike[str], *, allow_truncated: bool = False) -> DemoLog:

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pbd import _fields
 from pbd._io import atomic_write_json, read_json
-from pbd.errors import LayoutError, shorten
+from pbd.errors import LayoutError, shorten, unknown_choice
 
 __all__ = ["LAYOUT_SCHEMA", "Calibration", "SensorLayout"]
 
@@ -275,7 +275,7 @@ class SensorLayout:
             raise LayoutError(f"{where}: schema {shorten(schema)} is not supported; expected {LAYOUT_SCHEMA!r}")
         unknown = set(d) - _KNOWN_KEYS
         if unknown:
-            raise LayoutError(f"{where}: unknown keys {sorted(unknown)}; valid keys are {sorted(_KNOWN_KEYS)}")
+            raise LayoutError(unknown_choice("key", sorted(unknown), sorted(_KNOWN_KEYS), where=where))
         for key in ("name", "sensors"):
             if key not in d:
                 raise LayoutError(f"{where}: missing key {key!r}")
@@ -351,7 +351,7 @@ def _read_sensors(
             raise LayoutError(f"{here}: expected an object with keys name, position, normal[, region]")
         unknown = set(s) - _SENSOR_KEYS
         if unknown:
-            raise LayoutError(f"{here}: unknown keys {sorted(unknown)}; valid keys are {sorted(_SENSOR_KEYS)}")
+            raise LayoutError(unknown_choice("key", sorted(unknown), sorted(_SENSOR_KEYS), where=here))
         for key in ("name", "position", "normal"):
             if key not in s:
                 raise LayoutError(f"{here}: missing key {key!r}")
@@ -381,7 +381,7 @@ def _read_calibration(cal: Any, n_sensors: int, where: str) -> Calibration | Non
         raise LayoutError(f"{where}: calibration must be {{'gain': g, 'offset': o}} (newtons = g*reading + o)")
     unknown = set(cal) - {"gain", "offset"}
     if unknown:
-        raise LayoutError(f"{where}: calibration: unknown keys {sorted(unknown)}; valid keys are gain, offset")
+        raise LayoutError(unknown_choice("key", sorted(unknown), ("gain", "offset"), where=f"{where}: calibration"))
     try:
         gain = np.asarray(cal["gain"], dtype=np.float64)
         offset = np.asarray(cal.get("offset", 0.0), dtype=np.float64)

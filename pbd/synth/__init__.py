@@ -21,7 +21,7 @@ import numbers
 from collections.abc import Callable
 from typing import Any
 
-from pbd.errors import ConfigError
+from pbd.errors import ConfigError, unknown_choice
 from pbd.logs.demo_log import DemoLog
 from pbd.synth.grasps import Contact, Grasp, footprint
 from pbd.synth.screw import SCREW_LABEL_GROUPS, SCREW_LABELS, screw_task
@@ -95,7 +95,7 @@ MAX_REPEATS = 1000
 def synthesize(task: str, seed: int = 0, **kw: Any) -> DemoLog:
     """Run task ``task`` of :data:`TASKS` for subject ``seed``; unknown names raise ConfigError."""
     if task not in TASKS:
-        raise ConfigError(f"unknown synth task {task!r}; valid tasks are {', '.join(TASKS)}")
+        raise ConfigError(unknown_choice("synth task", task, TASKS))
     if not isinstance(seed, numbers.Integral) or isinstance(seed, bool) or seed < 0:
         raise ConfigError(f"synth task {task!r}: seed must be an integer >= 0 (a subject number), got {seed!r}")
     scale = kw.get("duration_scale")
@@ -115,5 +115,5 @@ def synthesize(task: str, seed: int = 0, **kw: Any) -> DemoLog:
         valid = [name for name, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY]
         unknown = sorted(set(kw) - set(valid))
         if unknown:
-            raise ConfigError(f"synth task {task!r}: unknown option(s) {unknown}; valid options are {valid or 'none'}")
+            raise ConfigError(unknown_choice("option", unknown, valid, where=f"synth task {task!r}"))
     return function(seed=seed, **kw)

@@ -427,7 +427,7 @@ def other_glove(make: int) -> tuple[SensorLayout, NDArray[np.int64]]:
 def _check_kw(task: str, kw: dict[str, Any], allowed: tuple[str, ...] = ()) -> None:
     unknown = sorted(set(kw) - set(allowed))
     if unknown:
-        raise ConfigError(unknown_choice("option(s)", unknown, allowed, where=f"synth task {task!r}"))
+        raise ConfigError(unknown_choice("option", unknown, allowed, where=f"synth task {task!r}"))
 
 
 def _settings(seed: int, task: str, kw: dict[str, Any], allowed: tuple[str, ...] = ()) -> DemoSettings:
