@@ -67,7 +67,7 @@ def _region_gains(layout: SensorLayout, region_force: str) -> tuple[dict[str, fl
     if "region_force" in inspect.signature(region_gains).parameters:
         return region_gains(layout, region_force)
     if region_force != "total":
-        raise LayoutError(f"this version of pbd.targets has no region_force {region_force!r}; valid: 'total'")
+        raise LayoutError(unknown_choice("region_force", region_force, ("total",), where="this version of pbd.targets"))
     return region_gains(layout)
 
 

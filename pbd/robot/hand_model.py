@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from pbd.errors import ConfigError, RobotModelError
+from pbd.errors import ConfigError, RobotModelError, unknown_choice
 from pbd.robot.config import RobotConfig, load_robot_config
 from pbd.robot.input_error import HandInputError
 from pbd.robot.urdf import PreparedUrdf, prepare_urdf
@@ -144,9 +144,7 @@ class HandModel:
         """Joint vector (n,) from ``{joint name: angle [rad]}``; missing joints 0, clipped to the limits."""
         unknown = [j for j in angles if j not in self.joint_names]
         if unknown:
-            raise ConfigError(
-                f"{self.config.source} {where}: unknown joints {unknown}; joints: {list(self.joint_names)}"
-            )
+            raise ConfigError(unknown_choice("joint", unknown, self.joint_names, where=f"{self.config.source} {where}"))
         q = np.array([angles.get(j, 0.0) for j in self.joint_names], dtype=np.float64)
         return np.clip(q, self.lower, self.upper)
 

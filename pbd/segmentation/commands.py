@@ -11,7 +11,7 @@ from typing import Any
 
 from pbd._command_io import command_io
 from pbd.cli_args import number, seed
-from pbd.errors import ConfigError, SegmentationError, shorten
+from pbd.errors import ConfigError, SegmentationError, shorten, unknown_choice
 
 __all__ = ["parse_merge", "register", "run_evaluate", "run_segment"]
 
@@ -264,10 +264,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     groups = set(present) | set(merge.values())  # --ignore may name a label or a --merge group
     unknown = sorted({lab for lab in merge if lab not in present} | {lab for lab in args.ignore if lab not in groups})
     if unknown:
-        raise ConfigError(
-            f"--merge/--ignore name label(s) {', '.join(map(repr, unknown))} that {args.log} does not have; "
-            f"its labels are {', '.join(present)}"
-        )
+        raise ConfigError(unknown_choice("label", unknown, present, where=f"{args.log}: --merge/--ignore"))
     try:
         res = evaluate_segmentation(seq, log, tolerance=args.tolerance, label_map=merge, ignore=args.ignore)
     except SegmentationError as exc:
