@@ -305,6 +305,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 141
+    except OSError as err:
+        # the system refused a file operation (permission, disk full, ...) the library did not anticipate:
+        # still the user's environment, so one line; any other exception is a defect of pbd (traceback)
+        print(f"pbd: error: {_os_error_line(err)}", file=sys.stderr)
+        return 2
+
+
+def _os_error_line(err: OSError) -> str:
+    """``err`` on one line: what the system said, and the file(s) it was about."""
+    what = err.strerror or " ".join(str(err).splitlines()) or type(err).__name__
+    files = [shorten(str(f)) for f in (err.filename, err.filename2) if f is not None]
+    return f"{', '.join(files)}: {what}" if files else what
 
 
 if __name__ == "__main__":  # pragma: no cover

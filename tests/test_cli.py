@@ -260,6 +260,7 @@ def test_every_bounded_option_is_probed_at_its_bounds():
     probed = {(" ".join(w), o) for w, o, *_ in BOUNDS}
     assert len(probed) >= 30
     assert {("run", "--k"), ("run", "--time-scale"), ("batch", "--workers"), ("synth", "--seed")} <= probed
+    assert {("segment", "--k"), ("targets", "--human-force-scale")} <= probed  # once typed by hand, now cli_args
 
 
 @pytest.mark.parametrize(
@@ -291,9 +292,15 @@ def test_numeric_option_at_its_bounds(capsys, tmp_path, words, option, nargs, te
         (["grasp-forces", "r", "--mu", "-1"], "argument --mu: expected a finite number > 0, got '-1'"),
         (["targets", "p.json", "--robot", "r", "--friction-margin", "1.5"], "> 0 and <= 1, got '1.5'"),
         (["targets", "p.json", "--robot", "r", "--wrench", "1,2"], "6 comma-separated finite numbers"),
-        (["targets", "p.json", "--robot", "r", "--human-force-scale", "0"], "'auto' or a number > 0 and <= 1, got '0'"),
+        (
+            ["targets", "p.json", "--robot", "r", "--human-force-scale", "0"],
+            "argument --human-force-scale: expected a finite number > 0 and <= 1 or 'auto', got '0'",
+        ),
         (["run", "--k", "0"], "argument --k: expected a whole number >= 1 or 'auto', got '0'"),
-        (["segment", "l.h5", "-o", "p.json", "--k", "-3"], "argument --k: expected a positive integer or 'auto'"),
+        (
+            ["segment", "l.h5", "-o", "p.json", "--k", "-3"],
+            "argument --k: expected a whole number >= 1 or 'auto', got '-3'",
+        ),
         (["synth", "screw", "--seed", "-1"], "argument --seed: expected a whole number >= 0 and <= 4294967295"),
         (["synth", "screw", "--seed", str(2**32)], "got '4294967296'"),
         (

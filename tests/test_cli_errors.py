@@ -278,3 +278,35 @@ def test_import_csv_layout_may_be_a_reference_device_name(tmp_path, capsys):
     capsys.readouterr()
     msg = _fail(capsys, ["import", "csv", p, "--layout", "prsm", "-o", tmp_path / "o.h5"])
     assert "unknown layout 'prsm'; valid: prism, glove (or a layout .json file or a .h5 log)" in msg
+
+
+@pytest.mark.parametrize(
+    ("error", "expected"),
+    [
+        (PermissionError(13, "Permission denied", "/data/out.h5"), "pbd: error: '/data/out.h5': Permission denied"),
+        (OSError(28, "No space left on device"), "pbd: error: No space left on device"),
+    ],
+)
+def test_os_error_is_one_line(monkeypatch, capsys, error, expected):
+    """An OSError the library did not turn into a PbdError (the system refused a file operation) is one line, exit 2."""
+    import pbd.cli
+
+    def refuse(argv):
+        raise error
+
+    monkeypatch.setattr(pbd.cli, "_chosen_command", refuse)
+    assert main(["info", "x.h5"]) == 2
+    err = capsys.readouterr().err
+    assert err == expected + "\n"
+
+
+def test_a_defect_is_not_hidden(monkeypatch):
+    """Any other exception is a defect of pbd, not a user error: it propagates (a traceback for the report)."""
+    import pbd.cli
+
+    def broken(argv):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(pbd.cli, "_chosen_command", broken)
+    with pytest.raises(ZeroDivisionError, match="a bug"):
+        main(["info", "x.h5"])

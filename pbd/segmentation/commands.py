@@ -10,22 +10,14 @@ import time
 from typing import Any
 
 from pbd._command_io import command_io
-from pbd.cli_args import number, seed
-from pbd.errors import ConfigError, SegmentationError, shorten, unknown_choice
+from pbd.cli_args import integer, number, seed
+from pbd.errors import ConfigError, SegmentationError, unknown_choice
 
 __all__ = ["parse_merge", "register", "run_evaluate", "run_segment"]
 
 
-def _k(value: str) -> int | str:
-    if value == "auto":
-        return "auto"
-    try:
-        k = int(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer or 'auto', got {shorten(value)}") from None
-    if k < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer or 'auto', got {shorten(value)}")
-    return k
+_K = integer(1, words=("auto",))
+"""``--k``: the number of primitives (a whole number >= 1) or 'auto' (as ``pbd run --k``)."""
 
 
 def register(subparsers: Any) -> None:
@@ -41,7 +33,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("log", metavar="LOG.h5", help="demo or execution log (pbd.demo/1)")
     p.add_argument("-o", "--output", required=True, metavar="primitives.json", help="primitive sequence to write")
     p.add_argument("--method", choices=("cfi", "raw", "tactile"), default="cfi", help="default cfi")
-    p.add_argument("--k", type=_k, default=2, metavar="K|auto", help="number of primitives, or auto (default 2)")
+    p.add_argument("--k", type=_K, default=2, metavar="K|auto", help="number of primitives, or auto (default 2)")
     p.add_argument(
         "--smoothing",
         choices=("hmm", "none"),

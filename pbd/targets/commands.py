@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 from pbd._command_io import command_io
 from pbd._robot_input import ROBOT
 from pbd.cli_args import integer, number, number_list, seed
-from pbd.errors import ConfigError, shorten
+from pbd.errors import ConfigError
 
 if TYPE_CHECKING:  # the parser stays light: the library loads in the handler
     from pbd.primitives import PrimitiveSequence
@@ -48,7 +48,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument(
         "--human-force-scale",
-        type=_human_force_scale,
+        type=_HUMAN_FORCE_SCALE,
         default="auto",
         help="glove demos: scale of the human's forces for the robot, in (0, 1], or 'auto' (largest scale within "
         "half the joint torque limits)",
@@ -89,14 +89,8 @@ def _wrench(value: str | list[float]) -> str | tuple[float, ...]:
     return parsed if isinstance(parsed, str) else tuple(parsed)
 
 
-def _human_force_scale(text: str) -> str | float:
-    """``--human-force-scale``: 'auto' or a number in (0, 1]."""
-    if text == "auto":
-        return text
-    try:
-        return number(0, 1, low_open=True)(text)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"expected 'auto' or a number > 0 and <= 1, got {shorten(text)}") from None
+_HUMAN_FORCE_SCALE = number(0, 1, low_open=True, words=("auto",))
+"""``--human-force-scale``: 'auto' or a number in (0, 1]."""
 
 
 def run_targets(args: argparse.Namespace) -> int:
