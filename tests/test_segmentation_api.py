@@ -56,7 +56,9 @@ def test_load_model_dispatches_on_schema_and_tactile_method(tmp_path, capsys) ->
     )
     assert PrimitiveSequence.load(tmp_path / "t.json").n_primitives >= 2
     (tmp_path / "x.json").write_text(json.dumps({"schema": "pbd.primitives/1"}))
-    with pytest.raises(ModelFormatError, match="not a segmentation model"):
+    with pytest.raises(
+        ModelFormatError, match=r"x\.json: unknown schema 'pbd\.primitives/1'; valid: .*\(not a segmentation model\)"
+    ):
         load_model(tmp_path / "x.json")
     (tmp_path / "y.json").write_text("{not json")
     with pytest.raises(ModelFormatError, match=r"y\.json:1"):

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from pbd._io import read_json
-from pbd.errors import LayoutError, ModelFormatError, SegmentationError, shorten, unknown_choice
+from pbd.errors import LayoutError, ModelFormatError, SegmentationError, unknown_choice
 from pbd.primitives import PrimitiveSequence
 from pbd.segmentation.em import EM_SCHEMA, EMSegmenter
 
@@ -48,7 +48,7 @@ def load_model(path: str | os.PathLike[str]) -> Any:
 
         return TactilePrimitiveClassifier.load(p)
     raise ModelFormatError(
-        f"{p}: schema {shorten(schema)} is not a segmentation model; expected one of {list(MODEL_SCHEMAS)}"
+        f"{unknown_choice('schema', schema, MODEL_SCHEMAS, where=str(p))} (not a segmentation model)"
     )
 
 

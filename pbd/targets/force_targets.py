@@ -335,7 +335,6 @@ class ForceTargets:
         known = {p.id for p in sequence.primitives}
         unknown = sorted(set(self.primitives) - known)
         if unknown:
-            raise ModelFormatError(
-                f"targets name primitives {unknown} the sequence does not have (ids {sorted(known)})"
-            )
+            choice = unknown_choice("primitive id", unknown, sorted(known), where="targets")
+            raise ModelFormatError(f"{choice} (the targets name primitives the sequence does not have)")
         return replace(sequence, targets=self.to_dict())
