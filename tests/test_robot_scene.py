@@ -141,7 +141,7 @@ def test_fixtures() -> None:
     start = fixed.object_pose
     fixed.step(100)
     np.testing.assert_array_equal(fixed.object_pose, start)
-    with pytest.raises(SceneError, match=r"valid: \['free', 'hinge', 'fixed'\]"):
+    with pytest.raises(SceneError, match=r"unknown object fixture 'welded'; valid: free, hinge, fixed$"):
         build_scene("trifinger", LAYOUT, fixture="welded")
 
 
