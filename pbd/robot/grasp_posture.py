@@ -12,9 +12,10 @@ within ``tol_check`` (1 mm) of its pad point and no contact other than tip–pad
 hand–object, hand–hand or hand–floor contact). Among valid candidates it returns the one with
 the largest clearance between the object and the hand's non-tip geoms.
 
-:func:`default_prism_contacts` proposes a contact set for a hand and the prism: the robot
-config's ``[grasp] default_contacts`` when given (chosen offline so it is reachable with
-margin), else a nearest-pad heuristic from the ``pre_grasp`` posture.
+:func:`default_prism_contacts` proposes a contact set for a hand and an object: the robot
+config's ``[grasp] default_contacts`` when given (pads of the reference prism, chosen offline so
+they are reachable with margin; on another object the pads playing the same role,
+:mod:`pbd.robot.contact_transfer`), else a nearest-pad heuristic from the ``pre_grasp`` posture.
 """
 
 from __future__ import annotations
@@ -319,35 +320,71 @@ def grasp_posture(
     return best if return_check else best[0]
 
 
-def default_prism_contacts(hand: HandModel, layout: SensorLayout) -> list[ContactSpec]:
-    """A contact set for ``hand`` on the prism ``layout`` that :func:`grasp_posture` reaches.
+def _facing_pads(hand: HandModel, layout: SensorLayout) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """Which pads face each ``pre_grasp`` fingertip (K, N), and the tip-to-tip-centre-target distances (K, N) [m].
 
-    The robot config's ``[grasp] default_contacts`` (finger -> pad) when present; otherwise, for
-    each finger, the pad nearest to its ``pre_grasp`` fingertip among pads facing it (outward
-    normal towards the tip), each pad used once.
+    World frame of the robot config's ``[scene]`` object pose; a pad faces a fingertip when its
+    outward normal points towards the tip.
     """
-    table = hand.config.raw.get("grasp", {}).get("default_contacts")
-    if table:
-        if not isinstance(table, dict):
-            raise ConfigError(f"{hand.config.source} [grasp] default_contacts: expected a table finger -> pad")
-        contacts = [ContactSpec(str(f), str(p)) for f, p in table.items()]
-        contact_targets(hand, layout, contacts)  # validates names
-        return contacts
-    if "pre_grasp" not in hand.postures:
-        raise SceneError(f"robot {hand.name!r} has neither [grasp] default_contacts nor a pre_grasp posture")
     pos, rot = hand.config.object_pos, pin.rpy.rpyToMatrix(hand.config.object_rpy)
     pads = np.asarray(layout.positions) @ rot.T + pos
     normals = np.asarray(layout.normals) @ rot.T
     centres = pads + hand.tip_radius * normals
     tips = hand.fingertip_positions(hand.posture("pre_grasp"))
+    facing = np.einsum("kij,ij->ki", tips[:, None, :] - pads[None, :, :], normals) > 0
+    dist = np.linalg.norm(centres[None, :, :] - tips[:, None, :], axis=-1)
+    return facing, dist
+
+
+def _configured_contacts(hand: HandModel, layout: SensorLayout, table: object) -> list[ContactSpec]:
+    """``[grasp] default_contacts`` on ``layout``: the named pads, or the pads playing their role.
+
+    The names refer to the reference prism; when one is not a pad of ``layout`` (the user's own
+    object), every finger gets the pad of ``layout`` matching its reference pad's face direction
+    and size-normalised position (:func:`pbd.robot.contact_transfer.transfer_pads`), facing its
+    ``pre_grasp`` fingertip.
+    """
+    if not isinstance(table, dict):
+        raise ConfigError(f"{hand.config.source} [grasp] default_contacts: expected a table finger -> pad")
+    contacts = [ContactSpec(str(f), str(p)) for f, p in table.items()]
+    if all(c.pad in layout.names for c in contacts):
+        contact_targets(hand, layout, contacts)  # validates the finger names
+        return contacts
+    from pbd.robot.contact_transfer import transfer_pads
+    from pbd.sensing import matsuo_prism
+
+    reference = matsuo_prism()
+    contact_targets(hand, reference, contacts)  # the names must be pads of the reference prism
+    facing = None
+    if "pre_grasp" in hand.postures:
+        rows = [hand.fingers.index(c.finger) for c in contacts]
+        facing = _facing_pads(hand, layout)[0][rows]
+    pads = transfer_pads(reference, [c.pad for c in contacts], layout, facing)
+    return [ContactSpec(c.finger, p) for c, p in zip(contacts, pads, strict=True)]
+
+
+def default_prism_contacts(hand: HandModel, layout: SensorLayout) -> list[ContactSpec]:
+    """A contact set for ``hand`` on the object ``layout`` that :func:`grasp_posture` reaches.
+
+    The robot config's ``[grasp] default_contacts`` (finger -> pad of the reference prism) when
+    present: those pads on the reference prism, the pads of ``layout`` playing the same role on
+    any other object (:func:`pbd.robot.contact_transfer.transfer_pads`); otherwise, for each
+    finger, the pad nearest to its ``pre_grasp`` fingertip among pads facing it (outward normal
+    towards the tip), each pad used once.
+    """
+    table = hand.config.raw.get("grasp", {}).get("default_contacts")
+    if table:
+        return _configured_contacts(hand, layout, table)
+    if "pre_grasp" not in hand.postures:
+        raise SceneError(f"robot {hand.name!r} has neither [grasp] default_contacts nor a pre_grasp posture")
+    facing, dist = _facing_pads(hand, layout)
+    dist = np.where(facing, dist, np.inf)
     taken: set[int] = set()
     contacts = []
     for j, finger in enumerate(hand.fingers):
-        facing = np.einsum("ij,ij->i", tips[j] - pads, normals) > 0
-        dist = np.linalg.norm(centres - tips[j], axis=1)
-        dist[~facing] = np.inf
-        dist[list(taken)] = np.inf
-        i = int(np.argmin(dist))
+        dj = dist[j].copy()
+        dj[list(taken)] = np.inf
+        i = int(np.argmin(dj))
         taken.add(i)
         contacts.append(ContactSpec(finger, layout.names[i]))
     return contacts

@@ -1,0 +1,97 @@
+"""The default grasp as geometry (pbd.robot.contact_transfer): any instrumented object gets a
+valid default contact set for every robot, not only the reference prism whose pad names the TOMLs use."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from object_layouts import box_layout, cylinder_layout, prism_layout
+
+from pbd.robot import load_hand
+from pbd.robot.contact_transfer import transfer_pads
+from pbd.robot.grasp_posture import default_prism_contacts
+from pbd.sensing import SensorLayout, matsuo_prism
+from pbd.targets import default_contact_set
+
+ROBOTS = ("allegro_right", "allegro_left", "trifinger")
+
+
+def _layouts() -> dict[str, SensorLayout]:
+    rng = np.random.default_rng(10)
+    return {
+        "hex-26mm": prism_layout(6, 0.013, 60, rng=rng, pitch=0.011, name="heldout-prism"),
+        "square": prism_layout(4, 0.02, 48, rng=rng, name="square"),
+        "octagon": prism_layout(8, 0.018, 64, rng=rng, name="octagon", prefix="pad"),
+        "hex-two-columns": prism_layout(6, 0.03, 72, rng=rng, lateral_cols=2, pos_noise=3e-4, name="hex2"),
+        "box": box_layout((0.04, 0.03, 0.08), 48, rng=rng),
+        "box-ends": box_layout((0.05, 0.05, 0.06), 60, rng=rng, ends=True),
+        "cylinder": cylinder_layout(0.02, 0.08, 60, rng=rng),
+        "cylinder-helix": cylinder_layout(0.025, 0.1, 48, rng=rng, helix=True),
+    }
+
+
+LAYOUTS = _layouts()
+
+
+def _renamed_reference() -> SensorLayout:
+    ref = matsuo_prism()
+    names = tuple(f"s{i + 1:02d}" for i in range(ref.n_sensors))
+    return SensorLayout(
+        name="renamed", names=names, positions=ref.positions, normals=ref.normals, reading_units="N", saturation=100.0
+    )
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_reference_prism_keeps_the_named_pads(robot) -> None:
+    hand = load_hand(robot)
+    table = hand.config.raw["grasp"]["default_contacts"]
+    assert {c.finger: c.pad for c in default_prism_contacts(hand, matsuo_prism())} == table
+    ref = matsuo_prism()
+    assert transfer_pads(ref, list(table.values()), ref) == list(table.values())
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_same_geometry_other_names_gets_the_same_pads(robot) -> None:
+    hand = load_hand(robot)
+    ref, renamed = matsuo_prism(), _renamed_reference()
+    table = hand.config.raw["grasp"]["default_contacts"]
+    got = {c.finger: c.pad for c in default_prism_contacts(hand, renamed)}
+    assert got == {f: renamed.names[ref.index(p)] for f, p in table.items()}
+
+
+@pytest.mark.parametrize("name", sorted(LAYOUTS))
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_default_contact_set_on_any_object(robot, name) -> None:
+    """One distinct pad of the object per finger, in hand order, each facing its pre_grasp fingertip."""
+    hand, layout = load_hand(robot), LAYOUTS[name]
+    cs = default_contact_set(hand, layout)
+    assert cs.fingertips == hand.fingertips
+    assert all(s in layout.names for s in cs.sensors)
+    assert len(set(cs.sensors)) == len(cs.sensors)
+    idx = [layout.index(str(s)) for s in cs.sensors]
+    np.testing.assert_allclose(cs.points, layout.positions[idx])
+    np.testing.assert_allclose(cs.normals, -layout.normals[idx] / np.linalg.norm(layout.normals[idx], axis=1)[:, None])
+    cfg = hand.config
+    import pinocchio as pin
+
+    rot = pin.rpy.rpyToMatrix(cfg.object_rpy)
+    tips = hand.fingertip_positions(hand.posture("pre_grasp"))
+    world_p = layout.positions[idx] @ rot.T + cfg.object_pos
+    world_n = layout.normals[idx] @ rot.T
+    assert np.all(np.einsum("ij,ij->i", tips - world_p, world_n) > 0)
+    assert default_contact_set(hand, layout).sensors == cs.sensors  # deterministic
+
+
+def test_transfer_follows_the_face_direction() -> None:
+    """On a prism with other faces the reference's pad normal is matched as closely as the object allows."""
+    hand = load_hand("allegro_right")
+    ref = matsuo_prism()
+    table = hand.config.raw["grasp"]["default_contacts"]
+    for name in ("square", "octagon", "hex-26mm"):
+        layout = LAYOUTS[name]
+        got = {c.finger: c.pad for c in default_prism_contacts(hand, layout)}
+        face_normals = np.unique(np.round(layout.normals, 6), axis=0)
+        for finger, pad in table.items():
+            n_ref = ref.normals[ref.index(pad)]
+            best = float(np.max(face_normals @ n_ref))
+            assert float(layout.normals[layout.index(got[finger])] @ n_ref) == pytest.approx(best, abs=1e-6)
