@@ -95,3 +95,26 @@ def test_transfer_follows_the_face_direction() -> None:
             n_ref = ref.normals[ref.index(pad)]
             best = float(np.max(face_normals @ n_ref))
             assert float(layout.normals[layout.index(got[finger])] @ n_ref) == pytest.approx(best, abs=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ["allegro_right", "trifinger"])
+def test_pipeline_runs_a_screw_demo_on_a_square_prism(robot, tmp_path) -> None:
+    """Issue 10's first failure: a demo on the user's own object (pads named s01.., not ours) no
+    longer stops at the pad names; the run completes with finite figures on the object's pads."""
+    import json
+
+    from pbd import logs
+    from pbd.pipeline import run_pipeline
+    from pbd.synth import synthesize
+
+    layout = prism_layout(4, 0.02, 48, rng=np.random.default_rng(0), name="user-square")
+    demo = tmp_path / "square.h5"
+    logs.save(synthesize("screw", seed=0, duration_scale=0.4, layout=layout), demo)
+    summary = run_pipeline(demo, robot=robot, out_dir=tmp_path / "run", progress=False)
+    for key in ("force_rms_rel_target", "force_rms_rel_steady", "cfi_rel_error_max", "roundtrip_agreement"):
+        assert np.isfinite(summary[key]), key
+    assert summary["nonfinite_torques"] == 0
+    targets = json.loads((tmp_path / "run" / "targets.json").read_text())
+    used = {s for p in targets["primitives"] if p["kind"] == "contact" for s in p["sensors"] if s is not None}
+    assert used and used <= set(layout.names)
