@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from object_layouts import box_layout, cylinder_layout, prism_layout
+from object_layouts import box_layout, cylinder_layout, prism_layout, random_rotation
 
 from pbd.robot import load_hand
 from pbd.robot.contact_transfer import transfer_pads
 from pbd.robot.grasp_posture import default_prism_contacts
+from pbd.robot.scene import layout_pose
 from pbd.sensing import SensorLayout, matsuo_prism
 from pbd.targets import default_contact_set
 
@@ -27,6 +28,9 @@ def _layouts() -> dict[str, SensorLayout]:
         "box-ends": box_layout((0.05, 0.05, 0.06), 60, rng=rng, ends=True),
         "cylinder": cylinder_layout(0.02, 0.08, 60, rng=rng),
         "cylinder-helix": cylinder_layout(0.025, 0.1, 48, rng=rng, helix=True),
+        "square-moved": prism_layout(
+            4, 0.02, 48, rng=rng, rot=random_rotation(np.random.default_rng(3)), shift=np.array([0.01, -0.02, 0.03])
+        ),
     }
 
 
@@ -71,15 +75,22 @@ def test_default_contact_set_on_any_object(robot, name) -> None:
     idx = [layout.index(str(s)) for s in cs.sensors]
     np.testing.assert_allclose(cs.points, layout.positions[idx])
     np.testing.assert_allclose(cs.normals, -layout.normals[idx] / np.linalg.norm(layout.normals[idx], axis=1)[:, None])
-    cfg = hand.config
-    import pinocchio as pin
-
-    rot = pin.rpy.rpyToMatrix(cfg.object_rpy)
+    pos, rot = layout_pose(hand, layout)  # where the scene puts the layout's frame
     tips = hand.fingertip_positions(hand.posture("pre_grasp"))
-    world_p = layout.positions[idx] @ rot.T + cfg.object_pos
+    world_p = layout.positions[idx] @ rot.T + pos
     world_n = layout.normals[idx] @ rot.T
     assert np.all(np.einsum("ij,ij->i", tips - world_p, world_n) > 0)
     assert default_contact_set(hand, layout).sensors == cs.sensors  # deterministic
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_the_layout_frame_does_not_matter(robot) -> None:
+    """The grasp is chosen in the object's own frame: a rotated, shifted copy of a layout gets the same pads."""
+    hand = load_hand(robot)
+    assert (
+        default_contact_set(hand, LAYOUTS["square-moved"]).sensors
+        == default_contact_set(hand, LAYOUTS["square"]).sensors
+    )
 
 
 def test_transfer_follows_the_face_direction() -> None:

@@ -26,12 +26,11 @@ from typing import Literal, overload
 
 import mujoco
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from pbd.errors import ConfigError, InfeasibleTargetError, SceneError
 from pbd.robot.hand_model import HandModel
-from pbd.robot.scene import Scene, build_scene
+from pbd.robot.scene import Scene, build_scene, layout_pose
 from pbd.sensing import SensorLayout
 
 __all__ = [
@@ -84,7 +83,7 @@ def _object_pose(hand: HandModel, obj: SensorLayout | Scene) -> tuple[NDArray[np
         rot = np.zeros(9)
         mujoco.mju_quat2Mat(rot, pose[3:])
         return pose[:3].copy(), rot.reshape(3, 3)
-    return hand.config.object_pos.copy(), pin.rpy.rpyToMatrix(hand.config.object_rpy)
+    return layout_pose(hand, obj)
 
 
 def _layout(obj: SensorLayout | Scene) -> SensorLayout:
@@ -323,10 +322,10 @@ def grasp_posture(
 def _facing_pads(hand: HandModel, layout: SensorLayout) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
     """Which pads face each ``pre_grasp`` fingertip (K, N), and the tip-to-tip-centre-target distances (K, N) [m].
 
-    World frame of the robot config's ``[scene]`` object pose; a pad faces a fingertip when its
-    outward normal points towards the tip.
+    World frame of the object pose the scene uses (:func:`pbd.robot.scene.layout_pose`); a pad
+    faces a fingertip when its outward normal points towards the tip.
     """
-    pos, rot = hand.config.object_pos, pin.rpy.rpyToMatrix(hand.config.object_rpy)
+    pos, rot = layout_pose(hand, layout)
     pads = np.asarray(layout.positions) @ rot.T + pos
     normals = np.asarray(layout.normals) @ rot.T
     centres = pads + hand.tip_radius * normals

@@ -46,6 +46,7 @@ __all__ = [
     "Scene",
     "build_scene",
     "default_object_pose",
+    "layout_pose",
     "rpy_to_quat",
 ]
 
@@ -516,6 +517,32 @@ def default_object_pose(
     c_local = np.asarray(shape.centre)
     rot_w = rot @ r_local.T  # world <- layout
     return pos - rot_w @ c_local, _mat_quat(rot_w)
+
+
+_LAYOUT_POSES: list[tuple[HandModel, SensorLayout, tuple[NDArray[np.float64], NDArray[np.float64]]]] = []
+"""The last few :func:`layout_pose` results (inferring the object takes tens of ms)."""
+
+
+def layout_pose(hand: HandModel, layout: SensorLayout) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """World pose of ``layout``'s frame as :func:`build_scene` places it by default: position (3,) [m], rotation (3, 3).
+
+    The reference prism (``object.kind`` "hexagonal_prism") and hand-mounted sensors: the TOML's
+    ``[scene] object_pos`` / ``object_rpy`` for the layout frame; any other object:
+    :func:`default_object_pose` of its replica (its own centre and axis at the TOML pose), so
+    contact targets computed on the layout land on the replica the scene builds.
+    """
+    for h, lay, pose in _LAYOUT_POSES:
+        if h is hand and lay is layout:
+            return pose[0].copy(), pose[1].copy()
+    if is_hand_mounted(layout) or (layout.object or {}).get("kind") == "hexagonal_prism":
+        cfg = hand.config
+        pose = (np.asarray(cfg.object_pos, dtype=np.float64).copy(), np.asarray(pin.rpy.rpyToMatrix(cfg.object_rpy)))
+    else:
+        pos, quat = default_object_pose(hand, replica_shape(layout))
+        pose = (np.asarray(pos, dtype=np.float64), _quat_mat(quat))
+    _LAYOUT_POSES.insert(0, (hand, layout, pose))
+    del _LAYOUT_POSES[8:]
+    return pose[0].copy(), pose[1].copy()
 
 
 def _palm_to_world(

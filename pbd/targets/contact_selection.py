@@ -166,11 +166,17 @@ def pad_neighbours(layout: SensorLayout, factor: float = 1.2) -> dict[str, tuple
     return {nm: tuple(layout.names[k] for k in np.flatnonzero(d[i] <= radius)) for i, nm in enumerate(layout.names)}
 
 
-def object_pose(hand: HandModel) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def object_pose(hand: HandModel, layout: SensorLayout | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Object frame in the world from the robot config's scene: position (3,) [m], rotation (3, 3).
 
-    URDF roll-pitch-yaw (``R = Rz(yaw) Ry(pitch) Rx(roll)``), as the scene builds it.
+    URDF roll-pitch-yaw (``R = Rz(yaw) Ry(pitch) Rx(roll)``), as the scene builds it. With
+    ``layout``: the pose of that layout's frame in the scene (:func:`pbd.robot.scene.layout_pose`:
+    another object's own centre and axis where the reference prism's are).
     """
+    if layout is not None:
+        from pbd.robot.scene import layout_pose
+
+        return layout_pose(hand, layout)
     import pinocchio as pin
 
     cfg = hand.config
@@ -289,7 +295,7 @@ def robot_torque_bounds(
         if "pre_grasp" in hand.postures
         else np.clip(np.zeros(hand.n_joints), hand.lower, hand.upper)
     )
-    pos, rot = object_pose(hand)
+    pos, rot = object_pose(hand, layout)
     lim = share * np.asarray(hand.torque_limit, dtype=np.float64) * np.ones(hand.n_joints)
     solved: dict[tuple[int, str], NDArray[np.float64] | None] = {}
 
