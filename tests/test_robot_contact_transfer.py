@@ -129,3 +129,29 @@ def test_pipeline_runs_a_screw_demo_on_a_square_prism(robot, tmp_path) -> None:
     targets = json.loads((tmp_path / "run" / "targets.json").read_text())
     used = {s for p in targets["primitives"] if p["kind"] == "contact" for s in p["sensors"] if s is not None}
     assert used and used <= set(layout.names)
+
+
+def test_targets_use_the_scene_pose_of_a_moved_layout() -> None:
+    """The weight direction and the static joint torques of the targets are taken in the frame the
+    scene gives the layout (layout_pose), not at the robot file's pose of the reference prism."""
+    from pbd.targets.contact_selection import joint_torques, object_pose
+    from pbd.targets.force_targets import weight_wrench
+    from pbd.targets.mapping import task_wrench
+
+    hand = load_hand("allegro_right")
+    moved = LAYOUTS["square-moved"]
+    pos, rot = layout_pose(hand, moved)
+    toml_rot = object_pose(hand)[1]
+    assert not np.allclose(rot, toml_rot)  # the case that matters: the layout frame is rotated
+    np.testing.assert_allclose(task_wrench("weight", 0.2, hand, moved), weight_wrench(0.2, rot))
+    assert not np.allclose(task_wrench("weight", 0.2, hand, moved), task_wrench("weight", 0.2, hand))
+    q = np.asarray(hand.posture("pre_grasp"), dtype=float)
+    points = moved.positions[:4]
+    forces = -moved.normals[:4]
+    tau = joint_torques(hand, q, points, forces, layout=moved)
+    jac = hand.contact_jacobians(q, points @ rot.T + pos)
+    expected = np.asarray(hand.gravity(q)) + sum(jac[j].T @ (rot @ forces[j]) for j in range(4))
+    np.testing.assert_allclose(tau, expected, atol=1e-12)
+    # the reference prism keeps the robot file's pose exactly
+    ref = matsuo_prism()
+    np.testing.assert_array_equal(object_pose(hand, ref)[1], toml_rot)

@@ -250,16 +250,22 @@ def robot_reachability(
 
 
 def joint_torques(
-    hand: HandModel, posture: ArrayLike, points: ArrayLike, forces: ArrayLike, active: ArrayLike | None = None
+    hand: HandModel,
+    posture: ArrayLike,
+    points: ArrayLike,
+    forces: ArrayLike,
+    active: ArrayLike | None = None,
+    layout: SensorLayout | None = None,
 ) -> NDArray[np.float64]:
     """Joint torques (n,) [N m] holding ``posture`` while the tips apply ``forces`` at ``points``.
 
     ``τ = g(q) + Σ_j J_j(q)ᵀ R f_j`` with the contact-point Jacobians of ``hand`` (points and
     forces (M, 3) in the object frame, R the object's orientation in the robot config's scene);
-    inactive tips (``active`` False) contribute nothing.
+    inactive tips (``active`` False) contribute nothing. With ``layout``, the object frame is that
+    layout's pose in the scene (:func:`object_pose`), as the scene places it.
     """
     q = np.asarray(posture, dtype=np.float64)
-    pos, rot = object_pose(hand)
+    pos, rot = object_pose(hand, layout)
     pts = np.asarray(points, dtype=np.float64) @ rot.T + pos
     f = np.asarray(forces, dtype=np.float64) @ rot.T
     if active is not None:

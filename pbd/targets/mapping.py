@@ -52,15 +52,21 @@ Bounds = tuple[NDArray[np.float64], ...]
 """Linear force bounds ``(A (r, 3K), lower (r,), upper (r,))`` on the stacked forces of K contacts."""
 
 
-def task_wrench(wrench: str | ArrayLike, mass: float | None, hand: HandModel) -> NDArray[np.float64]:
-    """Resolve ``wrench`` ("weight", "zero" or (6,) numbers) to a (6,) object-frame wrench."""
+def task_wrench(
+    wrench: str | ArrayLike, mass: float | None, hand: HandModel, layout: SensorLayout | None = None
+) -> NDArray[np.float64]:
+    """Resolve ``wrench`` ("weight", "zero" or (6,) numbers) to a (6,) object-frame wrench.
+
+    The weight's direction is gravity in the frame of ``layout`` as the scene places it (default:
+    the robot config's object pose).
+    """
     if isinstance(wrench, str):
         if wrench == "zero":
             return np.zeros(6)
         if wrench == "weight":
             if mass is None:
                 raise ConfigError("wrench='weight' needs the object's mass (layout.object['mass']); give a wrench")
-            return weight_wrench(mass, object_pose(hand)[1])
+            return weight_wrench(mass, object_pose(hand, layout)[1])
         raise ConfigError(f"wrench must be 'weight', 'zero' or 6 numbers, got {wrench!r}")
     w = np.asarray(wrench, dtype=np.float64).reshape(-1)
     if w.shape != (6,) or not np.all(np.isfinite(w)):
@@ -87,9 +93,11 @@ def _config_torque_aware(hand: HandModel) -> bool:
     return value
 
 
-def _torque_ratio(hand: HandModel, posture: ArrayLike, points: ArrayLike, forces: ArrayLike) -> float:
+def _torque_ratio(
+    hand: HandModel, posture: ArrayLike, points: ArrayLike, forces: ArrayLike, layout: SensorLayout | None = None
+) -> float:
     """max_i |τ_i| / τ_max,i of the static torques holding the targets at ``posture`` (> 1: over the limit)."""
-    tau = joint_torques(hand, posture, points, forces)
+    tau = joint_torques(hand, posture, points, forces, layout=layout)
     return float(np.max(np.abs(tau) / np.asarray(hand.torque_limit, dtype=np.float64)))
 
 
@@ -179,7 +187,7 @@ def _setting(
         mass, obj_name, lam = cyl.mass, cyl.name, 1.0 / cyl.r_max
     if params.wrench == "weight" and mass is None and on_prism and params.fixture != "free":
         params = params.replace(wrench="zero")  # the fixture carries the weight (centre of mass at the torque origin)
-    w = task_wrench(params.wrench, None if mass is None else float(mass), hand)
+    w = task_wrench(params.wrench, None if mass is None else float(mass), hand, lay if on_prism else None)
     reach = robot_reachability(hand, lay) if (params.check_posture and on_prism) else (None, None)
     torque_aware = params.torque_aware if params.torque_aware is not None else _config_torque_aware(hand)
     bounds_of = (
@@ -355,13 +363,15 @@ def _share_contacts(chosen: dict[int, _Choice], setting: _Setting, search_starts
         c.extra["shared_score"] = float(best_score)
 
 
-def _torque_bounds(hand: HandModel, posture: NDArray[np.float64], cs: ContactSet, share: float) -> Bounds:
+def _torque_bounds(
+    hand: HandModel, posture: NDArray[np.float64], cs: ContactSet, share: float, layout: SensorLayout | None = None
+) -> Bounds:
     """Linear bounds ``lower ≤ A f ≤ upper`` on the active forces (object frame) within the joint torques.
 
     They keep the static joint torques ``g + Σ J_jᵀ R f_j`` within ``share`` of the torque limits
-    at ``posture``.
+    at ``posture``, with the object frame of ``layout`` as the scene places it.
     """
-    pos, rot = object_pose(hand)
+    pos, rot = object_pose(hand, layout)
     act = cs.active_index
     jac = hand.contact_jacobians(posture, cs.points @ rot.T + pos)[act]  # (K, 3, n)
     a = np.concatenate([jac[k].T @ rot for k in range(len(act))], axis=1)  # (n, 3K)
@@ -370,16 +380,18 @@ def _torque_bounds(hand: HandModel, posture: NDArray[np.float64], cs: ContactSet
     return a, -lim - g, lim - g
 
 
-def _respect_torques(c: _Choice, hand: HandModel, share: float, matcher: _Matcher) -> None:
+def _respect_torques(
+    c: _Choice, hand: HandModel, share: float, matcher: _Matcher, layout: SensorLayout | None = None
+) -> None:
     """Re-match with joint torque limits at the posture when the targets need more than ``share``."""
     if c.posture is None:
         return
     forces = np.zeros((c.contacts.n_contacts, 3))
     forces[c.contacts.active_index] = c.match.forces
-    ratio = _torque_ratio(hand, c.posture, c.contacts.points, forces)
+    ratio = _torque_ratio(hand, c.posture, c.contacts.points, forces, layout)
     if ratio <= share:
         return
-    bounds = _torque_bounds(hand, c.posture, c.contacts, share)
+    bounds = _torque_bounds(hand, c.posture, c.contacts, share, layout)
     limited = matcher.match(c.contacts, c.s_f, c.s_t, linear_bounds=bounds)
     a, lo, hi = bounds
     tau = a @ limited.forces.reshape(-1)
@@ -403,7 +415,7 @@ def _contact_targets(c: _Choice, hand: HandModel, lay: SensorLayout) -> Primitiv
         wrench_residual=res.residual,
         cone_margin=res.cone_margin,
         tangential_ratio=np.where(active, ft / np.maximum(fn, 1e-12), 0.0).tolist(),
-        max_torque_ratio=None if posture is None else _torque_ratio(hand, posture, cs.points, forces),
+        max_torque_ratio=None if posture is None else _torque_ratio(hand, posture, cs.points, forces, lay),
     )
     return PrimitiveTargets(
         primitive=c.primitive.id,
@@ -494,7 +506,7 @@ def make_targets(
         _share_contacts(chosen, setting, tp.search_starts, tp.normal_weight)
     for pid, c in chosen.items():
         if tp.torque_share is not None:
-            _respect_torques(c, hand, tp.torque_share, setting.matcher)
+            _respect_torques(c, hand, tp.torque_share, setting.matcher, setting.layout)
         out[pid] = _contact_targets(c, hand, setting.layout)
     has_tactile = any(p.kind == "tactile" for p in sequence.primitives)
     return ForceTargets(
