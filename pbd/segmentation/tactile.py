@@ -50,10 +50,8 @@ import numpy as np
 from hmmlearn.base import BaseHMM
 from numpy.typing import ArrayLike, NDArray
 from sklearn.base import BaseEstimator, ClassifierMixin
-from sklearn.exceptions import NotFittedError
 from sklearn.utils import check_array
 from sklearn.utils.multiclass import type_of_target
-from sklearn.utils.validation import check_is_fitted
 
 from pbd._io import atomic_write_json, read_json
 from pbd.errors import LayoutError, ModelFormatError, SegmentationError, shorten, unknown_choice
@@ -68,6 +66,7 @@ from pbd.features.tactile import (
 from pbd.logs.demo_log import DemoLog
 from pbd.primitives import Primitive, PrimitiveSequence, segments_from_labels
 from pbd.segmentation.tactile_boundaries import refine_boundaries
+from pbd.segmentation.validation import NotFittedSegmenterError, check_fitted
 from pbd.sensing.layout import SensorLayout
 
 __all__ = ["TACTILE_SCHEMA", "NotFittedClassifierError", "TactilePrimitiveClassifier"]
@@ -86,8 +85,9 @@ _CONTACT_FLOOR = 0.1
 """Smallest contact threshold on the total region intensity, as a fraction of the NotActive bound."""
 
 
-class NotFittedClassifierError(SegmentationError, NotFittedError):
-    """The classifier was asked to predict before it was fitted (also scikit-learn's ``NotFittedError``)."""
+NotFittedClassifierError = NotFittedSegmenterError
+"""The classifier was asked to predict before it was fitted: the segmenters' error (also
+scikit-learn's ``NotFittedError``), under the name this module has always exported."""
 
 
 def _is_positive(value: object) -> bool:
@@ -177,12 +177,7 @@ class TactilePrimitiveClassifier(ClassifierMixin, BaseEstimator):
         _check_duration("dwell", self.dwell)
 
     def _check_fitted(self) -> None:
-        try:
-            check_is_fitted(self, ["feature_log_prob_", "classes_", "regions_"])
-        except NotFittedError:
-            raise NotFittedClassifierError(
-                "the tactile classifier is not fitted; call fit() or load a model first"
-            ) from None
+        check_fitted(self, ("feature_log_prob_", "classes_", "regions_"), "call fit() or load a model first")
 
     # ------------------------------------------------------------------ features
     def _region_means(self, readings: ArrayLike, layout: SensorLayout, regions: Sequence[str]) -> NDArray[np.float64]:
